@@ -1,0 +1,149 @@
+//! Rigid straight walls.
+//!
+//! A wall is the line through `point` with unit `normal` pointing **into the specimen**;
+//! particles live on the side (x − point)·normal > 0. Its tangent is `perp(normal)`. The wall
+//! moves with `velocity`, whose normal and tangential components each follow an
+//! [`AxisControl`]. After every step the wall holds the resultant force the particles exert on
+//! it (`force`, N/m), the sum of its contacts' normal and tangential tangent stiffnesses and its
+//! contact count: the data a stress servo and the wall-stress measurements need.
+//!
+//! **Servo** (physics.md §3.1, PFC's form): along the normal, with F_press = −force·normal the
+//! compressive force on the wall (N/m, compression positive) and F* its target,
+//!
+//! v_n = G (F* − F_press),  G = α / (K_c Δt),
+//!
+//! K_c the sum of the normal tangent stiffnesses of the wall's contacts and α ≤ 1 the relaxation
+//! factor; |v_n| ≤ v_max. A wall without contacts approaches at v_max. Along the tangent the
+//! "free to move" condition (zero net tangential force) is the servo v_t = α F_t /(K_t Δt).
+
+use crate::math::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// How one velocity component of a wall is set.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "mode", rename_all = "snake_case")]
+pub enum AxisControl {
+    /// Prescribed speed along the axis (m/s; along the normal, positive moves into the specimen).
+    Velocity {
+        /// speed (m/s)
+        speed: f64,
+    },
+    /// Servo to a target force along the axis (N/m). Along the normal the force is the
+    /// compressive push of the particles; along the tangent it is the tangential force on the
+    /// wall (target 0 = free to move).
+    Servo {
+        /// target force (N/m)
+        target: f64,
+        /// relaxation factor α (0.1–0.8 typical)
+        relaxation: f64,
+        /// speed limit (m/s)
+        max_speed: f64,
+    },
+}
+
+impl Default for AxisControl {
+    fn default() -> Self {
+        AxisControl::Velocity { speed: 0.0 }
+    }
+}
+
+/// A rigid straight wall (infinite line).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Wall {
+    /// A point on the wall line (m).
+    pub point: Vec2,
+    /// Unit normal pointing into the specimen.
+    pub normal: Vec2,
+    /// Current velocity (m/s).
+    pub velocity: Vec2,
+    /// Control of the normal velocity component.
+    pub normal_control: AxisControl,
+    /// Control of the tangential velocity component.
+    pub tangential_control: AxisControl,
+    /// Coulomb friction coefficient particle–wall.
+    pub friction: f64,
+    /// Resultant force of the particles on the wall after the last step (N/m).
+    #[serde(skip)]
+    pub force: Vec2,
+    /// Σ normal tangent stiffness of the wall's contacts (N/m²).
+    #[serde(skip)]
+    pub normal_stiffness_sum: f64,
+    /// Σ tangential stiffness of the wall's contacts (N/m²).
+    #[serde(skip)]
+    pub tangential_stiffness_sum: f64,
+    /// Number of particles touching the wall.
+    #[serde(skip)]
+    pub contacts: usize,
+}
+
+impl Wall {
+    /// A fixed wall through `point` with inward normal `normal` (normalised here).
+    pub fn new(point: Vec2, normal: Vec2, friction: f64) -> Self {
+        Wall {
+            point,
+            normal: normal.normalized(),
+            velocity: Vec2::ZERO,
+            normal_control: AxisControl::default(),
+            tangential_control: AxisControl::default(),
+            friction,
+            force: Vec2::ZERO,
+            normal_stiffness_sum: 0.0,
+            tangential_stiffness_sum: 0.0,
+            contacts: 0,
+        }
+    }
+
+    /// Unit tangent, perp(normal).
+    pub fn tangent(&self) -> Vec2 {
+        self.normal.perp()
+    }
+
+    /// Compressive normal force of the particles on the wall (N/m), ≥ 0 when pushed.
+    pub fn normal_force(&self) -> f64 {
+        -self.force.dot(self.normal)
+    }
+
+    /// Tangential force of the particles on the wall (N/m), along `tangent()`.
+    pub fn tangential_force(&self) -> f64 {
+        self.force.dot(self.tangent())
+    }
+
+    /// Signed distance of a point from the wall (m), positive on the specimen side.
+    pub fn distance(&self, p: Vec2) -> f64 {
+        (p - self.point).dot(self.normal)
+    }
+
+    /// Set the velocity from the controls, given the last step's forces and stiffness sums.
+    pub fn update_velocity(&mut self, dt: f64) {
+        let vn = match self.normal_control {
+            AxisControl::Velocity { speed } => speed,
+            AxisControl::Servo { target, relaxation, max_speed } => {
+                servo(target - self.normal_force(), self.normal_stiffness_sum, relaxation, max_speed, dt)
+            }
+        };
+        let vt = match self.tangential_control {
+            AxisControl::Velocity { speed } => speed,
+            AxisControl::Servo { target, relaxation, max_speed } => {
+                servo(self.tangential_force() - target, self.tangential_stiffness_sum, relaxation, max_speed, dt)
+            }
+        };
+        self.velocity = self.normal * vn + self.tangent() * vt;
+    }
+
+    /// Move by velocity × dt.
+    pub fn advance(&mut self, dt: f64) {
+        self.point += self.velocity * dt;
+    }
+}
+
+/// v = α e / (K Δt), limited to ±v_max; with no stiffness (no contacts) v = v_max sign(e).
+fn servo(error: f64, stiffness: f64, relaxation: f64, max_speed: f64, dt: f64) -> f64 {
+    let v = if stiffness > 0.0 {
+        relaxation * error / (stiffness * dt)
+    } else if error == 0.0 {
+        0.0
+    } else {
+        max_speed.copysign(error)
+    };
+    v.clamp(-max_speed, max_speed)
+}

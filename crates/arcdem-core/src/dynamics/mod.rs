@@ -1,0 +1,48 @@
+//! Dynamics: local damping, the time-step estimate and the integrator.
+//!
+//! **Integrator**: explicit central differences (symplectic Euler / leapfrog, as PFC),
+//! v ← v + (F + F_d)/m Δt, x ← x + v Δt, and likewise ω, θ with the torque M and inertia I.
+//!
+//! **Local (non-viscous) damping** (Cundall 1987; physics.md §4.3): per degree of freedom,
+//! F_d = −α |F| sign(v), M_d = −α |M| sign(ω), with F the unbalanced force. A body in free fall
+//! under α = 0.7 would fall at 0.3 g, so the mode [`LocalDamping::Contacting`] applies it only to
+//! particles that touch something, which leaves free fall undamped.
+//!
+//! **Critical time step** (physics.md §2.3): Δt = β min(√(m/k), √(I/(k R_b²))) over all
+//! particles, k the normal tangent stiffness of the flattest arc pair of that particle at a
+//! reference overlap depth; the rotational term matters for elongated grains
+//! (I/(m a²) = 0.3125 for a = 2b).
+
+use serde::{Deserialize, Serialize};
+
+/// When local damping acts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LocalDamping {
+    /// Never.
+    #[default]
+    Off,
+    /// On every particle (PFC's classic form).
+    All,
+    /// Only on particles with at least one contact (free fall stays undamped).
+    Contacting,
+}
+
+/// F_d for one degree of freedom: −α|F| sign(v) (0 when v = 0).
+#[inline]
+pub fn local_damping_force(alpha: f64, force: f64, velocity: f64) -> f64 {
+    if velocity > 0.0 {
+        -alpha * force.abs()
+    } else if velocity < 0.0 {
+        alpha * force.abs()
+    } else {
+        0.0
+    }
+}
+
+/// The critical time step of one particle for contact stiffness `k` (N/m²):
+/// min(√(m/k), √(I/(k R_b²))).
+#[inline]
+pub fn particle_time_scale(mass: f64, inertia: f64, bounding_radius: f64, k: f64) -> f64 {
+    (mass / k).sqrt().min((inertia / (k * bounding_radius * bounding_radius)).sqrt())
+}

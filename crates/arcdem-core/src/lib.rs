@@ -1,0 +1,22 @@
+//! # arcdem-core
+//!
+//! The physics library of **arcdem**, a 2D discrete element simulator for biaxial tests on
+//! polyarc particles (Tong, Zhang & Zhou 2013). Everything inside is SI, f64, **per unit
+//! thickness** (forces in N/m, masses in kg/m), angles in radians counter-clockwise from +x;
+//! stresses are **compression positive**. Degrees and kPa appear only at the config edge.
+//!
+//! Layers (data flows one way): [`shape`] → [`broad_phase`] → [`narrow_phase`] →
+//! [`contact::law`] → [`boundary`] → [`dynamics`] → [`world::World::step`].
+#![warn(missing_docs)]
+
+pub mod boundary;
+pub mod broad_phase;
+pub mod contact;
+pub mod dynamics;
+pub mod math;
+pub mod narrow_phase;
+pub mod shape;
+pub mod world;
+
+pub use math::Vec2;
+pub use world::{SimError, World, WorldParams};

@@ -1,0 +1,57 @@
+//! Narrow phase: exact contact geometry of two polyarcs, or of a polyarc and a wall.
+//!
+//! **Frame and signs** (stated once): particle A is the first body, B the second (a wall is
+//! always B). The normal **n** points from A to B and is perpendicular to the chord joining the
+//! boundary intersection points; the overlap area is positive when the bodies touch; the contact
+//! point is the centroid of the overlap region; the depth is the overlap region's extent along
+//! **n**. Forces on B are `+F`, forces on A are `−F`.
+//!
+//! The overlap of two convex bodies is convex and its boundary alternates between pieces of ∂A
+//! lying inside B and pieces of ∂B lying inside A; the pieces meet at the crossing points of the
+//! two outlines. The area and centroid are the sum of the polygon through the crossing points and
+//! arc junctions plus one circular segment per arc piece (physics.md §1.4, exact across arc
+//! junctions). The normal comes from the area gradient: translating B by d**x** changes the
+//! overlap area by −ℓ **n**·d**x** with ℓ**n** = Σ_A-pieces rperp(exit − entry), which for the
+//! common two-crossing case is the chord rule (**n** ⟂ P1P2, ℓ = |P2 − P1|).
+
+mod polyarc_polyarc;
+mod polyarc_wall;
+mod region;
+
+pub use polyarc_polyarc::{disc_disc, polyarc_polyarc};
+pub use polyarc_wall::polyarc_wall;
+pub use region::WorldArc;
+
+use crate::math::Vec2;
+
+/// The geometry of one contact, in world coordinates (SI).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactGeometry {
+    /// Overlap area A (m², per unit thickness it is m³/m).
+    pub area: f64,
+    /// Effective chord length ℓ = |Σ rperp(exit − entry)| (m); |P2 − P1| for a simple overlap.
+    pub chord: f64,
+    /// Unit normal from A to B, perpendicular to the chord.
+    pub normal: Vec2,
+    /// Contact point: the centroid of the overlap region (m).
+    pub point: Vec2,
+    /// Extent of the overlap region along the normal (m); r_i + r_j − D for a lens.
+    pub depth: f64,
+    /// First chord end (where ∂A enters B, going counter-clockwise along A).
+    pub p1: Vec2,
+    /// Second chord end (where ∂A leaves B).
+    pub p2: Vec2,
+    /// Number of outline crossings (2 for an ordinary contact).
+    pub crossings: u8,
+}
+
+impl ContactGeometry {
+    /// Equivalent depth A/ℓ (m); → 2δ/3 for two circles at small overlap.
+    pub fn equivalent_depth(&self) -> f64 {
+        if self.chord > 0.0 {
+            self.area / self.chord
+        } else {
+            0.0
+        }
+    }
+}

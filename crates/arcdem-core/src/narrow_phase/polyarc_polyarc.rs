@@ -1,0 +1,208 @@
+//! Polyarc–polyarc contact geometry (physics.md §1.4), exact for overlaps that span arc
+//! junctions and for more than two outline crossings.
+
+use super::region::{OutlinePoint, Region, WorldArc};
+use super::ContactGeometry;
+use crate::math::Vec2;
+
+const MAX_CROSS: usize = 16;
+
+#[derive(Clone, Copy, Debug)]
+struct Crossing {
+    a: OutlinePoint,
+    b: OutlinePoint,
+    entering: bool,
+}
+
+/// Intersections of the circles of arcs `ai` and `bj` that lie on both arcs.
+#[inline]
+fn arc_arc_crossings(ai: &WorldArc, ia: usize, bj: &WorldArc, ib: usize, out: &mut [Crossing; MAX_CROSS], n: &mut usize) {
+    let d = bj.c - ai.c;
+    let d2 = d.norm2();
+    let rs = ai.r + bj.r;
+    if d2 >= rs * rs {
+        return;
+    }
+    let dist = d2.sqrt();
+    if dist <= (ai.r - bj.r).abs() || dist == 0.0 {
+        return; // one circle inside the other: the two circles do not cross
+    }
+    let nrm = d / dist;
+    // s = r_i − a computed without cancellation; h² = s (2 r_i − s)
+    let s = (bj.r - dist + ai.r) * (bj.r + dist - ai.r) / (2.0 * dist);
+    let a = ai.r - s;
+    let h2 = s * (2.0 * ai.r - s);
+    if h2 <= 0.0 {
+        return;
+    }
+    let h = h2.sqrt();
+    let pn = nrm.perp();
+    for sign in [1.0, -1.0] {
+        let rel = nrm * a + pn * (sign * h);
+        let ua = rel / ai.r;
+        let ub = (rel - d) / bj.r;
+        if ai.contains(ua) && bj.contains(ub) && *n < MAX_CROSS {
+            let p = ai.c + rel;
+            // entering B when A's CCW tangent points against B's outward normal
+            let entering = ua.perp().dot(ub) < 0.0;
+            out[*n] = Crossing {
+                a: OutlinePoint { arc: ia, t: ai.param(ua), p },
+                b: OutlinePoint { arc: ib, t: bj.param(ub), p },
+                entering,
+            };
+            *n += 1;
+        }
+    }
+}
+
+/// Contact geometry of two convex polyarcs given by their world arcs, or `None` when their
+/// outlines do not cross (apart, touching at a point, or — pathologically — one inside the
+/// other, which the caller's bounding-circle test and overlap checks must rule out).
+pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry> {
+    let mut cr = [Crossing {
+        a: OutlinePoint { arc: 0, t: 0.0, p: Vec2::ZERO },
+        b: OutlinePoint { arc: 0, t: 0.0, p: Vec2::ZERO },
+        entering: false,
+    }; MAX_CROSS];
+    let mut n = 0;
+    for (i, ai) in a.iter().enumerate() {
+        for (j, bj) in b.iter().enumerate() {
+            arc_arc_crossings(ai, i, bj, j, &mut cr, &mut n);
+        }
+    }
+    if n < 2 {
+        return None;
+    }
+    // Sort along A (arc index, then parameter) and drop duplicates found at arc junctions.
+    let key = |c: &Crossing| (c.a.arc, c.a.t);
+    cr[..n].sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap_or(std::cmp::Ordering::Equal));
+    let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
+    let mut m = 0;
+    for i in 0..n {
+        let dup = m > 0 && (cr[i].a.p - cr[m - 1].a.p).norm() <= 1e-12 * scale;
+        if !dup {
+            cr[m] = cr[i];
+            m += 1;
+        }
+    }
+    if m > 1 && (cr[0].a.p - cr[m - 1].a.p).norm() <= 1e-12 * scale {
+        m -= 1;
+    }
+    if m < 2 || m % 2 == 1 {
+        return None;
+    }
+    let cr = &cr[..m];
+    // Entries and exits must alternate along A; rotate so that cr[0] is an entry.
+    let first_entry = cr.iter().position(|c| c.entering)?;
+    let at = |k: usize| &cr[(first_entry + k) % m];
+    for k in 0..m {
+        if at(k).entering != (k % 2 == 0) {
+            return None;
+        }
+    }
+    // Area-gradient normal ℓn = Σ rperp(exit − entry) over the A pieces.
+    let mut ln = Vec2::ZERO;
+    for k in (0..m).step_by(2) {
+        ln += (at(k + 1).a.p - at(k).a.p).rperp();
+    }
+    let chord = ln.norm();
+    if chord <= 1e-14 * scale {
+        return None;
+    }
+    let normal = ln / chord;
+    // B order of the crossings, to find where each B piece ends.
+    let mut border = [0usize; MAX_CROSS];
+    for (k, o) in border.iter_mut().enumerate().take(m) {
+        *o = k;
+    }
+    let bkey = |k: usize| (cr[k].b.arc, cr[k].b.t);
+    border[..m].sort_by(|&x, &y| bkey(x).partial_cmp(&bkey(y)).unwrap_or(std::cmp::Ordering::Equal));
+    let p1 = at(0).a.p;
+    let mut region = Region::new(p1, normal);
+    for k in (0..m).step_by(2) {
+        let entry = at(k);
+        let exit = at(k + 1);
+        region.walk(a, entry.a, exit.a, true);
+        // next crossing after `exit` in B's counter-clockwise order
+        let exit_idx = (first_entry + k + 1) % m;
+        let pos = border[..m].iter().position(|&q| q == exit_idx)?;
+        let next = &cr[border[(pos + 1) % m]];
+        if !next.entering {
+            return None;
+        }
+        region.walk(b, exit.b, next.b, false);
+    }
+    if region.overflow {
+        return None;
+    }
+    let (area, point) = region.finish();
+    if !(area > 0.0) {
+        return None;
+    }
+    Some(ContactGeometry {
+        area,
+        chord,
+        normal,
+        point,
+        depth: (region.max_along - region.min_along).max(0.0),
+        p1,
+        p2: at(1).a.p,
+        crossings: m as u8,
+    })
+}
+
+/// Fast path for two discs (centres `ca`, `cb`, radii `ra`, `rb`). With `with_area = false`
+/// only the normal, depth and contact point are computed (the area and chord are left 0), which
+/// is all a depth-based law such as the linear spring–dashpot needs. The contact point is the
+/// lens centroid when the area is computed, otherwise the middle of the overlap on the centre
+/// line.
+#[inline]
+pub fn disc_disc(ca: Vec2, ra: f64, cb: Vec2, rb: f64, with_area: bool) -> Option<ContactGeometry> {
+    let d = cb - ca;
+    let d2 = d.norm2();
+    let rs = ra + rb;
+    if d2 >= rs * rs || d2 == 0.0 {
+        return None;
+    }
+    let dist = d2.sqrt();
+    let normal = d / dist;
+    let depth = rs - dist;
+    let mid = ca + normal * (ra - 0.5 * depth);
+    let mut g = ContactGeometry {
+        area: 0.0,
+        chord: 0.0,
+        normal,
+        point: mid,
+        depth,
+        p1: mid,
+        p2: mid,
+        crossings: 2,
+    };
+    if with_area && dist > (ra - rb).abs() {
+        let s = (rb - dist + ra) * (rb + dist - ra) / (2.0 * dist);
+        let a = ra - s;
+        let h = (s * (2.0 * ra - s)).max(0.0).sqrt();
+        let ta = 2.0 * h.atan2(a);
+        let tb = 2.0 * h.atan2(dist - a);
+        let seg = |r: f64, t: f64| 0.5 * r * r * crate::math::theta_minus_sin(t);
+        let (sa, sb) = (seg(ra, ta), seg(rb, tb));
+        // segment centroids on the centre line, measured from the chord
+        let off = |r: f64, t: f64, sarea: f64| {
+            if sarea > 0.0 {
+                4.0 * r * (0.5 * t).sin().powi(3) / (3.0 * crate::math::theta_minus_sin(t))
+            } else {
+                r
+            }
+        };
+        let chord_mid = ca + normal * a;
+        // segment of A lies beyond the chord towards B: centroid at Ca + n·offA
+        let xa = ca + normal * off(ra, ta, sa);
+        let xb = cb - normal * off(rb, tb, sb);
+        g.area = sa + sb;
+        g.point = if g.area > 0.0 { (xa * sa + xb * sb) / g.area } else { chord_mid };
+        g.chord = 2.0 * h;
+        g.p1 = chord_mid - normal.perp() * h;
+        g.p2 = chord_mid + normal.perp() * h;
+    }
+    Some(g)
+}

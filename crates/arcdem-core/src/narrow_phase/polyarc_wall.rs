@@ -1,0 +1,75 @@
+//! Polyarc–wall contact geometry (physics.md §1.5): the part of the particle beyond the wall
+//! line, exact across arc junctions.
+
+use super::region::{OutlinePoint, Region, WorldArc};
+use super::ContactGeometry;
+use crate::math::Vec2;
+
+/// Contact of a particle (body A, world arcs `a`) with the wall line through `w0` whose unit
+/// normal `nw` points into the specimen (B = the wall side). The geometry's normal is `−nw`
+/// (from the particle into the wall), its depth the penetration of the deepest point.
+pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometry> {
+    let mut pts: [(OutlinePoint, bool); 8] = [(OutlinePoint { arc: 0, t: 0.0, p: Vec2::ZERO }, false); 8];
+    let mut n = 0;
+    let tw = nw.perp();
+    for (k, arc) in a.iter().enumerate() {
+        let d = (arc.c - w0).dot(nw); // signed distance of the arc centre from the wall
+        if d >= arc.r {
+            continue;
+        }
+        let hc2 = (arc.r - d) * (arc.r + d);
+        if hc2 <= 0.0 {
+            continue;
+        }
+        let hc = hc2.sqrt();
+        for sign in [1.0, -1.0] {
+            let rel = -nw * d + tw * (sign * hc);
+            let u = rel / arc.r;
+            if arc.contains(u) && n < pts.len() {
+                let entering = u.perp().dot(nw) < 0.0;
+                pts[n] = (OutlinePoint { arc: k, t: arc.param(u), p: arc.c + rel }, entering);
+                n += 1;
+            }
+        }
+    }
+    if n < 2 {
+        return None;
+    }
+    let key = |x: &(OutlinePoint, bool)| (x.0.arc, x.0.t);
+    pts[..n].sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap_or(std::cmp::Ordering::Equal));
+    let scale = a.iter().map(|w| w.r).fold(0.0, f64::max);
+    let mut m = 0;
+    for i in 0..n {
+        if m == 0 || (pts[i].0.p - pts[m - 1].0.p).norm() > 1e-12 * scale {
+            pts[m] = pts[i];
+            m += 1;
+        }
+    }
+    if m > 1 && (pts[0].0.p - pts[m - 1].0.p).norm() <= 1e-12 * scale {
+        m -= 1;
+    }
+    if m != 2 || pts[0].1 == pts[1].1 {
+        return None;
+    }
+    let (entry, exit) = if pts[0].1 { (pts[0].0, pts[1].0) } else { (pts[1].0, pts[0].0) };
+    let normal = -nw;
+    let mut region = Region::new(entry.p, normal);
+    region.walk(a, entry, exit, true);
+    region.vertex(exit.p);
+    // the straight edge exit → entry along the wall closes the polygon
+    let (area, point) = region.finish();
+    if !(area > 0.0) {
+        return None;
+    }
+    let wall_along = (w0 - region.origin()).dot(normal);
+    Some(ContactGeometry {
+        area,
+        chord: (exit.p - entry.p).norm(),
+        normal,
+        point,
+        depth: (region.max_along - wall_along).max(0.0),
+        p1: entry.p,
+        p2: exit.p,
+        crossings: 2,
+    })
+}

@@ -1,0 +1,226 @@
+//! World-frame arcs and the accumulation of an overlap region from arc pieces.
+
+use crate::math::{theta_minus_sin, Vec2};
+use crate::shape::Polyarc;
+use std::f64::consts::TAU;
+
+/// One arc of a particle in world coordinates, with its normal range as two unit vectors so
+/// that range tests need only cross products.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WorldArc {
+    /// Centre (m).
+    pub c: Vec2,
+    /// Radius (m).
+    pub r: f64,
+    /// Unit outward normal at the arc's start.
+    pub s: Vec2,
+    /// Unit outward normal at the arc's end.
+    pub e: Vec2,
+    /// Angular span (rad).
+    pub span: f64,
+}
+
+impl WorldArc {
+    /// The arcs of `shape` placed at `pos` with orientation given by its cosine and sine.
+    pub fn place(shape: &Polyarc, pos: Vec2, cos: f64, sin: f64, out: &mut Vec<WorldArc>) {
+        for a in shape.arcs() {
+            let (ss, cs) = a.start.sin_cos();
+            let (se, ce) = a.end.sin_cos();
+            out.push(WorldArc {
+                c: pos + a.centre.rotate_cs(cos, sin),
+                r: a.radius,
+                s: Vec2::new(cs, ss).rotate_cs(cos, sin),
+                e: Vec2::new(ce, se).rotate_cs(cos, sin),
+                span: a.span(),
+            });
+        }
+    }
+
+    /// True if the arc spans the full circle.
+    #[inline]
+    pub fn is_full(&self) -> bool {
+        self.span >= TAU - 1e-12
+    }
+
+    /// Does the unit direction `d` lie in the arc's normal range (inclusive)?
+    #[inline]
+    pub fn contains(&self, d: Vec2) -> bool {
+        if self.span <= std::f64::consts::PI {
+            self.s.cross(d) >= 0.0 && d.cross(self.e) >= 0.0
+        } else if self.is_full() {
+            true
+        } else {
+            !(self.e.cross(d) > 0.0 && d.cross(self.s) > 0.0)
+        }
+    }
+
+    /// Position of unit direction `u` along the arc: the angle from the start normal, in
+    /// [0, span] (round-off just before the start maps to 0).
+    #[inline]
+    pub fn param(&self, u: Vec2) -> f64 {
+        let mut t = self.s.cross(u).atan2(self.s.dot(u));
+        if t < 0.0 {
+            t += TAU;
+        }
+        if t > self.span && !self.is_full() {
+            // In range by construction: only round-off can put it here.
+            if t - self.span < TAU - t {
+                t = self.span;
+            } else {
+                t = 0.0;
+            }
+        }
+        t
+    }
+
+    /// Point where the arc starts.
+    #[inline]
+    pub fn start_point(&self) -> Vec2 {
+        self.c + self.s * self.r
+    }
+    /// Point where the arc ends.
+    #[inline]
+    pub fn end_point(&self) -> Vec2 {
+        self.c + self.e * self.r
+    }
+}
+
+/// A point on a body's outline: which arc, where along it, and the point.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct OutlinePoint {
+    pub arc: usize,
+    pub t: f64,
+    pub p: Vec2,
+}
+
+const MAX_VERTS: usize = 48;
+
+/// Accumulates area and first moment of a region bounded by convex arc pieces and straight
+/// edges, relative to a reference point (for precision with small overlaps far from the origin).
+pub(crate) struct Region {
+    origin: Vec2,
+    verts: [Vec2; MAX_VERTS],
+    n_verts: usize,
+    seg_area: f64,
+    seg_moment: Vec2,
+    /// max of x·dir over the arc pieces walked with `support = true` (relative to origin)
+    pub max_along: f64,
+    /// min of x·dir over the arc pieces walked with `support = false`
+    pub min_along: f64,
+    dir: Vec2,
+    pub overflow: bool,
+}
+
+impl Region {
+    pub fn new(origin: Vec2, dir: Vec2) -> Self {
+        Region {
+            origin,
+            verts: [Vec2::ZERO; MAX_VERTS],
+            n_verts: 0,
+            seg_area: 0.0,
+            seg_moment: Vec2::ZERO,
+            max_along: f64::NEG_INFINITY,
+            min_along: f64::INFINITY,
+            dir,
+            overflow: false,
+        }
+    }
+
+    #[inline]
+    pub fn vertex(&mut self, p: Vec2) {
+        if self.n_verts < MAX_VERTS {
+            self.verts[self.n_verts] = p - self.origin;
+            self.n_verts += 1;
+        } else {
+            self.overflow = true;
+        }
+    }
+
+    /// Add the circular segment between the chord q0q1 and the arc from param t0 to t1 (CCW).
+    fn segment(&mut self, arc: &WorldArc, t0: f64, t1: f64, far_side: bool) {
+        let mut theta = t1 - t0;
+        if theta < 0.0 {
+            theta += TAU;
+        }
+        let u0 = arc.s.rotate(t0);
+        let q0 = arc.c + u0 * arc.r - self.origin;
+        let u1 = u0.rotate(theta);
+        let q1 = arc.c + u1 * arc.r - self.origin;
+        // support of this piece along dir (or −dir)
+        let d = if far_side { self.dir } else { -self.dir };
+        let mut best = q0.dot(d).max(q1.dot(d));
+        let mut phi = u0.cross(d).atan2(u0.dot(d));
+        if phi < 0.0 {
+            phi += TAU;
+        }
+        if phi <= theta {
+            best = best.max((arc.c - self.origin).dot(d) + arc.r);
+        }
+        if far_side {
+            self.max_along = self.max_along.max(best);
+        } else {
+            self.min_along = self.min_along.min(-best);
+        }
+        if theta <= 0.0 {
+            return;
+        }
+        let tms = theta_minus_sin(theta);
+        let area = 0.5 * arc.r * arc.r * tms;
+        let half = 0.5 * theta;
+        let dist = 4.0 * arc.r * half.sin().powi(3) / (3.0 * tms);
+        let centroid = arc.c - self.origin + u0.rotate(half) * dist;
+        self.seg_area += area;
+        self.seg_moment += centroid * area;
+    }
+
+    /// Walk the outline `arcs` counter-clockwise from `from` to `to`, adding vertices (from and
+    /// every junction passed, not `to`) and arc segments.
+    pub fn walk(&mut self, arcs: &[WorldArc], from: OutlinePoint, to: OutlinePoint, far_side: bool) {
+        let n = arcs.len();
+        self.vertex(from.p);
+        if from.arc == to.arc && (arcs[from.arc].is_full() || to.t >= from.t) {
+            self.segment(&arcs[from.arc], from.t, to.t, far_side);
+            return;
+        }
+        let a0 = &arcs[from.arc];
+        self.segment(a0, from.t, a0.span, far_side);
+        let mut k = (from.arc + 1) % n;
+        let mut guard = 0;
+        while k != to.arc && guard <= n {
+            self.vertex(arcs[k].start_point());
+            self.segment(&arcs[k], 0.0, arcs[k].span, far_side);
+            k = (k + 1) % n;
+            guard += 1;
+        }
+        self.vertex(arcs[to.arc].start_point());
+        self.segment(&arcs[to.arc], 0.0, to.t, far_side);
+    }
+
+    /// Close the region and return (area, centroid in world coordinates).
+    pub fn finish(&self) -> (f64, Vec2) {
+        let v = &self.verts[..self.n_verts];
+        let (mut pa, mut pm) = (0.0, Vec2::ZERO);
+        for i in 0..v.len() {
+            let a = v[i];
+            let b = v[(i + 1) % v.len()];
+            let cr = a.cross(b);
+            pa += cr;
+            pm += (a + b) * cr;
+        }
+        let poly_area = 0.5 * pa;
+        let poly_moment = pm / 6.0;
+        let area = poly_area + self.seg_area;
+        let moment = poly_moment + self.seg_moment;
+        let centroid = if area > 0.0 {
+            self.origin + moment / area
+        } else {
+            self.origin
+        };
+        (area, centroid)
+    }
+
+    /// Reference point of the accumulation.
+    pub fn origin(&self) -> Vec2 {
+        self.origin
+    }
+}
