@@ -149,6 +149,7 @@ struct WallContact {
     torque_on_particle: f64,
     kn: f64,
     kt: f64,
+    cn: f64,
 }
 
 /// A DEM world: particles, shapes, walls, the contact law, and the time step.
@@ -441,13 +442,14 @@ impl World {
         }
         // resultant and stiffness sums per wall, summed in particle order
         for w in 0..nw {
-            let (mut f, mut kn, mut kt, mut c) = (Vec2::ZERO, 0.0, 0.0, 0);
+            let (mut f, mut kn, mut kt, mut cn, mut c) = (Vec2::ZERO, 0.0, 0.0, 0.0, 0);
             for i in 0..n {
                 let wc = &self.wall_contacts[i * nw + w];
                 if wc.active {
                     f -= wc.force_on_particle;
                     kn += wc.kn;
                     kt += wc.kt;
+                    cn += wc.cn;
                     c += 1;
                 }
             }
@@ -455,6 +457,7 @@ impl World {
             wall.force = f;
             wall.normal_stiffness_sum = kn;
             wall.tangential_stiffness_sum = kt;
+            wall.normal_damping_sum = cn;
             wall.contacts = c;
         }
     }
@@ -489,6 +492,7 @@ impl World {
                 torque_on_particle: r.cross(on_particle),
                 kn: f.normal_stiffness,
                 kt: f.tangential_stiffness,
+                cn: f.normal_damping,
             },
             f.history,
         )

@@ -12,8 +12,10 @@
 //!
 //! v_n = G (F* − F_press),  G = α / (K_c Δt),
 //!
-//! K_c the sum of the normal tangent stiffnesses of the wall's contacts and α ≤ 1 the relaxation
-//! factor; |v_n| ≤ v_max. A wall without contacts approaches at v_max. Along the tangent the
+//! K_c the sum of the normal tangent stiffnesses of the wall's contacts plus C_c/Δt, C_c the sum of
+//! their viscous damping coefficients (a dashpot answers a wall displacement Δx within one step
+//! with C_c Δx/Δt; leaving it out makes a damped servo wall chatter at the Nyquist frequency),
+//! and α ≤ 1 the relaxation factor; |v_n| ≤ v_max. A wall without contacts approaches at v_max. Along the tangent the
 //! "free to move" condition (zero net tangential force) is the servo v_t = α F_t /(K_t Δt).
 
 use crate::math::Vec2;
@@ -71,6 +73,9 @@ pub struct Wall {
     /// Σ tangential stiffness of the wall's contacts (N/m²).
     #[serde(skip)]
     pub tangential_stiffness_sum: f64,
+    /// Σ normal viscous damping coefficients of the wall's contacts (N·s/m²).
+    #[serde(skip)]
+    pub normal_damping_sum: f64,
     /// Number of particles touching the wall.
     #[serde(skip)]
     pub contacts: usize,
@@ -89,6 +94,7 @@ impl Wall {
             force: Vec2::ZERO,
             normal_stiffness_sum: 0.0,
             tangential_stiffness_sum: 0.0,
+            normal_damping_sum: 0.0,
             contacts: 0,
         }
     }
@@ -118,7 +124,7 @@ impl Wall {
         let vn = match self.normal_control {
             AxisControl::Velocity { speed } => speed,
             AxisControl::Servo { target, relaxation, max_speed } => {
-                servo(target - self.normal_force(), self.normal_stiffness_sum, relaxation, max_speed, dt)
+                servo(target - self.normal_force(), self.normal_stiffness_sum + self.normal_damping_sum / dt, relaxation, max_speed, dt)
             }
         };
         let vt = match self.tangential_control {

@@ -39,14 +39,12 @@ impl ContactLaw for EquivalentDepthLaw {
     }
     fn force(&self, g: &ContactGeometry, m: &PairMotion, history: f64) -> ContactForce {
         let kn = 2.0 / 3.0 * self.normal_stiffness;
-        let mut fn_ = self.normal_stiffness * g.equivalent_depth();
-        if self.damping_ratio > 0.0 {
-            fn_ -= dashpot(self.damping_ratio, m.mass, kn) * m.vn;
-        }
+        let cn = if self.damping_ratio > 0.0 { dashpot(self.damping_ratio, m.mass, kn) } else { 0.0 };
+        let fn_ = self.normal_stiffness * g.equivalent_depth() - cn * m.vn;
         let fn_ = fn_.max(0.0);
         let kt = self.tangential_ratio * kn;
         let (ft, sliding) = coulomb_spring(history, kt, m, fn_);
-        ContactForce { normal: fn_, tangential: ft, history: ft, normal_stiffness: kn, tangential_stiffness: kt, sliding }
+        ContactForce { normal: fn_, tangential: ft, history: ft, normal_stiffness: kn, tangential_stiffness: kt, normal_damping: cn, sliding }
     }
     fn stiffness_at(&self, _depth: f64, _r1: f64, _r2: f64) -> f64 {
         2.0 / 3.0 * self.normal_stiffness

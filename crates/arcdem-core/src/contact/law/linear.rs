@@ -63,6 +63,7 @@ impl ContactLaw for LinearSpringDashpot {
             history: spring,
             normal_stiffness: self.normal_stiffness,
             tangential_stiffness: self.tangential_stiffness,
+            normal_damping: m.mass * self.normal_damping,
             sliding,
         }
     }

@@ -46,6 +46,8 @@ pub struct ContactForce {
     pub normal_stiffness: f64,
     /// Tangential stiffness (N/m²).
     pub tangential_stiffness: f64,
+    /// Normal viscous damping coefficient c_n (N·s/m²): F_n includes −c_n v_n.
+    pub normal_damping: f64,
     /// True when the Coulomb limit is reached.
     pub sliding: bool,
 }

@@ -45,14 +45,12 @@ impl ContactLaw for OverlapAreaLaw {
     }
     fn force(&self, g: &ContactGeometry, m: &PairMotion, history: f64) -> ContactForce {
         let kn = self.area_stiffness * g.chord;
-        let mut fn_ = self.area_stiffness * g.area;
-        if self.damping_ratio > 0.0 {
-            fn_ -= dashpot(self.damping_ratio, m.mass, kn) * m.vn;
-        }
+        let cn = if self.damping_ratio > 0.0 { dashpot(self.damping_ratio, m.mass, kn) } else { 0.0 };
+        let fn_ = self.area_stiffness * g.area - cn * m.vn;
         let fn_ = fn_.max(0.0);
         let kt = self.tangential_ratio * kn;
         let (ft, sliding) = coulomb_spring(history, kt, m, fn_);
-        ContactForce { normal: fn_, tangential: ft, history: ft, normal_stiffness: kn, tangential_stiffness: kt, sliding }
+        ContactForce { normal: fn_, tangential: ft, history: ft, normal_stiffness: kn, tangential_stiffness: kt, normal_damping: cn, sliding }
     }
     fn stiffness_at(&self, depth: f64, r1: f64, r2: f64) -> f64 {
         self.area_stiffness * lens_chord(depth, r1, r2)

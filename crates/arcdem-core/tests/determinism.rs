@@ -1,0 +1,68 @@
+//! Broad phase = all pairs; results bitwise identical for 1 and 2 threads.
+use arcdem_core::boundary::Wall;
+use arcdem_core::broad_phase::{all_pairs, cell_grid_pairs};
+use arcdem_core::contact::law::LawSpec;
+use arcdem_core::dynamics::LocalDamping;
+use arcdem_core::math::Vec2;
+use arcdem_core::shape::{EndArc, Oval};
+use arcdem_core::{World, WorldParams};
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(40))]
+    #[test]
+    fn cell_grid_equals_all_pairs(seed in 0u64..1000, n in 2usize..600, skin in 0.0f64..0.5e-3) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let pos: Vec<Vec2> = (0..n).map(|_| Vec2::new(rng.gen_range(0.0..0.05), rng.gen_range(0.0..0.03))).collect();
+        let radius: Vec<f64> = (0..n).map(|_| [2e-3, 1e-3, 0.5e-3][rng.gen_range(0..3)]).collect();
+        prop_assert_eq!(cell_grid_pairs(&pos, &radius, skin), all_pairs(&pos, &radius, skin));
+    }
+}
+
+fn falling_pack() -> World {
+    let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3].iter().map(|&a| Oval::new(a, a / 2.0, EndArc::AreaPreserving).unwrap().polyarc().unwrap()).collect();
+    let params = WorldParams { gravity: Vec2::new(0.0, -9.81), dt: 2e-7, friction: 0.5774, local_damping: 0.7, damping_mode: LocalDamping::Contacting, ..Default::default() };
+    let mut w = World::new(shapes, LawSpec::default().build().unwrap(), params);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for r in 0..14 {
+        for c in 0..20 {
+            let x = 4.05e-3 * (c as f64 + 0.6);
+            let k = w.add_particle([0, 1, 2, 2][(r * 20 + c) % 4], Vec2::new(x, 4.05e-3 * (r as f64 + 0.6)), rng.gen_range(0.0..6.3), 7800.0);
+            w.particles.vel[k] = Vec2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+        }
+    }
+    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
+    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
+    w.add_wall(Wall::new(Vec2::new(0.0845, 0.0), Vec2::new(-1.0, 0.0), 0.176));
+    w
+}
+
+#[test]
+fn one_and_two_threads_give_identical_states() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut w = falling_pack();
+            let mut touched = 0;
+            for _ in 0..6000 {
+                w.step().unwrap();
+                touched += w.active_contacts();
+            }
+            assert!(touched > 5000, "the test must exercise contacts ({touched})");
+            (w.state_hash(), w.neighbours.builds)
+        })
+    };
+    let (h1, b1) = run(1);
+    let (h2, b2) = run(2);
+    assert!(b1 > 1, "the Verlet list must be rebuilt during the run");
+    assert_eq!((h1, b1), (h2, b2));
+}
+
+#[test]
+fn non_finite_state_stops_with_step_and_particle() {
+    let mut w = falling_pack();
+    w.particles.vel[17] = Vec2::new(f64::NAN, 0.0);
+    let e = w.step().unwrap_err().to_string();
+    assert!(e.contains("step 1") && e.contains("particle 17"), "{e}");
+}
