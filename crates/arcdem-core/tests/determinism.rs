@@ -45,11 +45,11 @@ fn one_and_two_threads_give_identical_states() {
         pool.install(|| {
             let mut w = falling_pack();
             let mut touched = 0;
-            for _ in 0..6000 {
+            for _ in 0..20_000 {
                 w.step().unwrap();
                 touched += w.active_contacts();
             }
-            assert!(touched > 5000, "the test must exercise contacts ({touched})");
+            assert!(touched > 5_000, "the test must exercise contacts ({touched})");
             (w.state_hash(), w.neighbours.builds)
         })
     };
