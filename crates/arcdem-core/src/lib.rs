@@ -8,6 +8,8 @@
 //! Layers (data flows one way): [`shape`] → [`broad_phase`] → [`narrow_phase`] →
 //! [`contact::law`] → [`boundary`] → [`dynamics`] → [`world::World::step`].
 #![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod boundary;
 pub mod broad_phase;

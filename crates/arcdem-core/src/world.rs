@@ -13,6 +13,10 @@ use crate::narrow_phase::{disc_disc, polyarc_polyarc, polyarc_wall, ContactGeome
 use crate::shape::Polyarc;
 use rayon::prelude::*;
 
+/// Smallest chunk a parallel stage hands to one thread: below this, splitting costs more than
+/// it saves (thread wake-ups dominate small worlds). Chunking never changes results.
+const MIN_CHUNK: usize = 256;
+
 /// A run that has to stop: the message names the step and the particle or wall.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum SimError {
@@ -224,7 +228,14 @@ impl World {
     }
 
     /// Add a particle with explicit mass (kg/m) and inertia (kg·m). Returns its id.
-    pub fn add_particle_with_mass(&mut self, shape: usize, pos: Vec2, angle: f64, mass: f64, inertia: f64) -> usize {
+    pub fn add_particle_with_mass(
+        &mut self,
+        shape: usize,
+        pos: Vec2,
+        angle: f64,
+        mass: f64,
+        inertia: f64,
+    ) -> usize {
         let p = &mut self.particles;
         p.pos.push(pos);
         p.angle.push(angle);
@@ -295,13 +306,17 @@ impl World {
         let n = self.particles.len();
         self.arcs.resize(n * stride, WorldArc::default());
         let (p, shapes) = (&self.particles, &self.shapes);
-        self.arcs.par_chunks_mut(stride).enumerate().for_each(|(i, out)| {
-            let (s, c) = p.angle[i].sin_cos();
-            let shape = &shapes[p.shape[i] as usize];
-            let mut v = Vec::with_capacity(stride);
-            WorldArc::place(shape, p.pos[i], c, s, &mut v);
-            out[..v.len()].copy_from_slice(&v);
-        });
+        self.arcs
+            .par_chunks_mut(stride)
+            .with_min_len(MIN_CHUNK)
+            .enumerate()
+            .for_each(|(i, out)| {
+                let (s, c) = p.angle[i].sin_cos();
+                let shape = &shapes[p.shape[i] as usize];
+                let mut v = Vec::with_capacity(stride);
+                WorldArc::place(shape, p.pos[i], c, s, &mut v);
+                out[..v.len()].copy_from_slice(&v);
+            });
     }
 
     fn arcs_of(&self, i: usize) -> &[WorldArc] {
@@ -360,7 +375,10 @@ impl World {
         let results: Vec<(ContactRecord, f64, f64)> = pairs
             .par_iter()
             .zip(self.history.par_iter())
-            .map(|(pr, &hist)| this.pair_contact(pr[0] as usize, pr[1] as usize, hist, law, disc_fast))
+            .with_min_len(MIN_CHUNK)
+            .map(|(pr, &hist)| {
+                this.pair_contact(pr[0] as usize, pr[1] as usize, hist, law, disc_fast)
+            })
             .collect();
         let mut worst = (0.0, 0usize);
         for (k, (rec, h, ratio)) in results.into_iter().enumerate() {
@@ -374,16 +392,32 @@ impl World {
     }
 
     /// One pair: geometry, relative motion, law. Returns (record, new history, depth ratio).
-    fn pair_contact(&self, a: usize, b: usize, hist: f64, law: &dyn ContactLaw, disc_fast: bool) -> (ContactRecord, f64, f64) {
+    fn pair_contact(
+        &self,
+        a: usize,
+        b: usize,
+        hist: f64,
+        law: &dyn ContactLaw,
+        disc_fast: bool,
+    ) -> (ContactRecord, f64, f64) {
         let p = &self.particles;
         let d = p.pos[b] - p.pos[a];
         let rb = self.bounding[a] + self.bounding[b];
         if d.norm2() >= rb * rb {
             return (ContactRecord::default(), 0.0, 0.0);
         }
-        let (sa, sb) = (&self.shapes[p.shape[a] as usize], &self.shapes[p.shape[b] as usize]);
+        let (sa, sb) = (
+            &self.shapes[p.shape[a] as usize],
+            &self.shapes[p.shape[b] as usize],
+        );
         let geom: Option<ContactGeometry> = if sa.is_disc() && sb.is_disc() {
-            disc_disc(p.pos[a], sa.bounding_radius(), p.pos[b], sb.bounding_radius(), !disc_fast)
+            disc_disc(
+                p.pos[a],
+                sa.bounding_radius(),
+                p.pos[b],
+                sb.bounding_radius(),
+                !disc_fast,
+            )
         } else {
             polyarc_polyarc(self.arcs_of(a), self.arcs_of(b))
         };
@@ -434,6 +468,7 @@ impl World {
         let this = &*self;
         let results: Vec<(WallContact, f64)> = (0..n * nw)
             .into_par_iter()
+            .with_min_len(MIN_CHUNK)
             .map(|k| this.wall_contact(k / nw, k % nw, this.wall_history[k]))
             .collect();
         for (k, (wc, h)) in results.into_iter().enumerate() {
@@ -470,7 +505,12 @@ impl World {
         }
         let shape = &self.shapes[p.shape[i] as usize];
         let g = if shape.is_disc() {
-            disc_wall(p.pos[i], shape.bounding_radius(), wall, self.law.needs_area())
+            disc_wall(
+                p.pos[i],
+                shape.bounding_radius(),
+                wall,
+                self.law.needs_area(),
+            )
         } else {
             polyarc_wall(self.arcs_of(i), wall.point, wall.normal)
         };
@@ -481,7 +521,13 @@ impl World {
         let vp = p.vel[i] + r.perp() * p.omega[i];
         let dv = wall.velocity - vp; // B (wall) relative to A (particle)
         let t = g.normal.perp();
-        let motion = PairMotion { vn: dv.dot(g.normal), vt: dv.dot(t), mass: p.mass[i], friction: wall.friction, dt: self.params.dt };
+        let motion = PairMotion {
+            vn: dv.dot(g.normal),
+            vt: dv.dot(t),
+            mass: p.mass[i],
+            friction: wall.friction,
+            dt: self.params.dt,
+        };
         let f = self.law.force(&g, &motion, hist);
         let on_wall = g.normal * f.normal + t * f.tangential;
         let on_particle = -on_wall;
@@ -502,13 +548,19 @@ impl World {
         let n = self.particles.len();
         let nw = self.walls.len();
         let g = self.params.gravity;
-        let (contacts, adj, start, wc) = (&self.contacts, &self.adjacency, &self.adjacency_start, &self.wall_contacts);
+        let (contacts, adj, start, wc) = (
+            &self.contacts,
+            &self.adjacency,
+            &self.adjacency_start,
+            &self.wall_contacts,
+        );
         let p = &mut self.particles;
         let (pos, mass, ext) = (&p.pos, &p.mass, &p.external_force);
         p.force
             .par_iter_mut()
             .zip(p.torque.par_iter_mut())
             .zip(p.contacts.par_iter_mut())
+            .with_min_len(MIN_CHUNK)
             .enumerate()
             .for_each(|(i, ((f, m), nc))| {
                 let (mut fs, mut ms, mut count) = (Vec2::ZERO, 0.0, 0u32);
@@ -544,11 +596,13 @@ impl World {
         let alpha = self.params.local_damping;
         let mode = self.params.damping_mode;
         let p = &mut self.particles;
-        let (force, torque, mass, inertia, contacts) = (&p.force, &p.torque, &p.mass, &p.inertia, &p.contacts);
+        let (force, torque, mass, inertia, contacts) =
+            (&p.force, &p.torque, &p.mass, &p.inertia, &p.contacts);
         p.pos
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
             .zip(p.angle.par_iter_mut().zip(p.omega.par_iter_mut()))
+            .with_min_len(MIN_CHUNK)
             .enumerate()
             .for_each(|(i, ((x, v), (th, w)))| {
                 let damp = match mode {
@@ -581,17 +635,49 @@ impl World {
     fn check_state(&self) -> Result<(), SimError> {
         let p = &self.particles;
         let step = self.step_index;
-        if let Some(i) = (0..p.len()).into_par_iter().position_first(|i| !(p.pos[i].is_finite() && p.vel[i].is_finite() && p.omega[i].is_finite() && p.angle[i].is_finite())) {
-            let what = if !p.force[i].is_finite() { "force" } else if !p.vel[i].is_finite() { "velocity" } else { "position" };
-            return Err(SimError::NonFinite { step, particle: i, what });
+        if let Some(i) = (0..p.len())
+            .into_par_iter()
+            .with_min_len(MIN_CHUNK)
+            .position_first(|i| {
+                !(p.pos[i].is_finite()
+                    && p.vel[i].is_finite()
+                    && p.omega[i].is_finite()
+                    && p.angle[i].is_finite())
+            })
+        {
+            let what = if !p.force[i].is_finite() {
+                "force"
+            } else if !p.vel[i].is_finite() {
+                "velocity"
+            } else {
+                "position"
+            };
+            return Err(SimError::NonFinite {
+                step,
+                particle: i,
+                what,
+            });
         }
         for (w, wall) in self.walls.iter().enumerate() {
-            if let Some(i) = p.pos.par_iter().position_first(|x| wall.distance(*x) < 0.0) {
-                return Err(SimError::Escaped { step, particle: i, wall: w });
+            if let Some(i) = p
+                .pos
+                .par_iter()
+                .with_min_len(MIN_CHUNK)
+                .position_first(|x| wall.distance(*x) < 0.0)
+            {
+                return Err(SimError::Escaped {
+                    step,
+                    particle: i,
+                    wall: w,
+                });
             }
         }
         if self.max_depth_ratio.0 > self.params.max_overlap_ratio {
-            return Err(SimError::RunawayOverlap { step, particle: self.max_depth_ratio.1, ratio: self.max_depth_ratio.0 });
+            return Err(SimError::RunawayOverlap {
+                step,
+                particle: self.max_depth_ratio.1,
+                ratio: self.max_depth_ratio.0,
+            });
         }
         Ok(())
     }
@@ -605,7 +691,9 @@ impl World {
             .map(|i| {
                 let s = &self.shapes[p.shape[i] as usize];
                 let rmax = s.arcs().iter().map(|a| a.radius).fold(0.0, f64::max);
-                let k = self.law.stiffness_at(reference_overlap * self.half_width[i], rmax, rmax);
+                let k = self
+                    .law
+                    .stiffness_at(reference_overlap * self.half_width[i], rmax, rmax);
                 particle_time_scale(p.mass[i], p.inertia[i], self.bounding[i], k)
             })
             .fold(f64::INFINITY, f64::min)
@@ -614,7 +702,11 @@ impl World {
     /// Kinetic energy, translational + rotational (J/m).
     pub fn kinetic_energy(&self) -> f64 {
         let p = &self.particles;
-        (0..p.len()).map(|i| 0.5 * p.mass[i] * p.vel[i].norm2() + 0.5 * p.inertia[i] * p.omega[i] * p.omega[i]).sum()
+        (0..p.len())
+            .map(|i| {
+                0.5 * p.mass[i] * p.vel[i].norm2() + 0.5 * p.inertia[i] * p.omega[i] * p.omega[i]
+            })
+            .sum()
     }
 
     /// Number of active particle–particle contacts.
@@ -627,8 +719,18 @@ impl World {
     pub fn unbalanced_force_ratio(&self) -> f64 {
         let p = &self.particles;
         let unbal: f64 = p.force.iter().map(|f| f.norm()).sum();
-        let contact: f64 = self.contacts.iter().filter(|c| c.active).map(|c| 2.0 * c.force.norm()).sum::<f64>()
-            + self.wall_contacts.iter().filter(|c| c.active).map(|c| c.force_on_particle.norm()).sum::<f64>();
+        let contact: f64 = self
+            .contacts
+            .iter()
+            .filter(|c| c.active)
+            .map(|c| 2.0 * c.force.norm())
+            .sum::<f64>()
+            + self
+                .wall_contacts
+                .iter()
+                .filter(|c| c.active)
+                .map(|c| c.force_on_particle.norm())
+                .sum::<f64>();
         if contact > 0.0 {
             unbal / contact
         } else {
@@ -684,7 +786,16 @@ fn disc_wall(c: Vec2, r: f64, wall: &Wall, with_area: bool) -> Option<ContactGeo
     let normal = -wall.normal;
     let depth = r - d;
     let foot = c - wall.normal * d;
-    let mut g = ContactGeometry { area: 0.0, chord: 0.0, normal, point: c + normal * (r - 0.5 * depth), depth, p1: foot, p2: foot, crossings: 2 };
+    let mut g = ContactGeometry {
+        area: 0.0,
+        chord: 0.0,
+        normal,
+        point: c + normal * (r - 0.5 * depth),
+        depth,
+        p1: foot,
+        p2: foot,
+        crossings: 2,
+    };
     if with_area {
         let hc = ((r - d) * (r + d)).max(0.0).sqrt();
         let theta = 2.0 * hc.atan2(d);

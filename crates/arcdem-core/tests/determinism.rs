@@ -21,27 +21,54 @@ proptest! {
 }
 
 fn falling_pack() -> World {
-    let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3].iter().map(|&a| Oval::new(a, a / 2.0, EndArc::AreaPreserving).unwrap().polyarc().unwrap()).collect();
-    let params = WorldParams { gravity: Vec2::new(0.0, -9.81), dt: 2e-7, friction: 0.5774, local_damping: 0.7, damping_mode: LocalDamping::Contacting, ..Default::default() };
+    let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+        .iter()
+        .map(|&a| {
+            Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+                .unwrap()
+                .polyarc()
+                .unwrap()
+        })
+        .collect();
+    let params = WorldParams {
+        gravity: Vec2::new(0.0, -9.81),
+        dt: 2e-7,
+        friction: 0.5774,
+        local_damping: 0.7,
+        damping_mode: LocalDamping::Contacting,
+        ..Default::default()
+    };
     let mut w = World::new(shapes, LawSpec::default().build().unwrap(), params);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     for r in 0..14 {
         for c in 0..20 {
             let x = 4.05e-3 * (c as f64 + 0.6);
-            let k = w.add_particle([0, 1, 2, 2][(r * 20 + c) % 4], Vec2::new(x, 4.05e-3 * (r as f64 + 0.6)), rng.gen_range(0.0..6.3), 7800.0);
+            let k = w.add_particle(
+                [0, 1, 2, 2][(r * 20 + c) % 4],
+                Vec2::new(x, 4.05e-3 * (r as f64 + 0.6)),
+                rng.gen_range(0.0..6.3),
+                7800.0,
+            );
             w.particles.vel[k] = Vec2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
         }
     }
     w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
     w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
-    w.add_wall(Wall::new(Vec2::new(0.0845, 0.0), Vec2::new(-1.0, 0.0), 0.176));
+    w.add_wall(Wall::new(
+        Vec2::new(0.0845, 0.0),
+        Vec2::new(-1.0, 0.0),
+        0.176,
+    ));
     w
 }
 
 #[test]
 fn one_and_two_threads_give_identical_states() {
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let mut w = falling_pack();
             let mut touched = 0;
@@ -49,7 +76,10 @@ fn one_and_two_threads_give_identical_states() {
                 w.step().unwrap();
                 touched += w.active_contacts();
             }
-            assert!(touched > 5_000, "the test must exercise contacts ({touched})");
+            assert!(
+                touched > 5_000,
+                "the test must exercise contacts ({touched})"
+            );
             (w.state_hash(), w.neighbours.builds)
         })
     };

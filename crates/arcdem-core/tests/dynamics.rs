@@ -1,7 +1,9 @@
 //! Dynamics: conservation laws in free collisions, restitution, sliding on an incline, a pile
 //! at rest, and the stress servo.
 use arcdem_core::boundary::{AxisControl, Wall};
-use arcdem_core::contact::law::{damping_ratio_for_restitution, LawSpec, LinearSpringDashpot, OverlapAreaLaw};
+use arcdem_core::contact::law::{
+    damping_ratio_for_restitution, LawSpec, LinearSpringDashpot, OverlapAreaLaw,
+};
 use arcdem_core::dynamics::LocalDamping;
 use arcdem_core::math::Vec2;
 use arcdem_core::shape::{EndArc, Oval, Polyarc};
@@ -10,11 +12,17 @@ use arcdem_core::{World, WorldParams};
 const RHO: f64 = 7800.0;
 
 fn oval(a: f64) -> Polyarc {
-    Oval::new(a, a / 2.0, EndArc::AreaPreserving).unwrap().polyarc().unwrap()
+    Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+        .unwrap()
+        .polyarc()
+        .unwrap()
 }
 
 fn area_law(zeta: f64) -> LawSpec {
-    LawSpec::OverlapArea(OverlapAreaLaw { damping_ratio: zeta, ..Default::default() })
+    LawSpec::OverlapArea(OverlapAreaLaw {
+        damping_ratio: zeta,
+        ..Default::default()
+    })
 }
 
 fn momenta(w: &World) -> (Vec2, f64) {
@@ -30,8 +38,16 @@ fn momenta(w: &World) -> (Vec2, f64) {
 
 #[test]
 fn free_oblique_collision_conserves_momentum_and_angular_momentum() {
-    let params = WorldParams { dt: 2e-7, friction: 0.5774, ..Default::default() };
-    let mut w = World::new(vec![oval(2e-3), oval(1e-3)], area_law(0.3).build().unwrap(), params);
+    let params = WorldParams {
+        dt: 2e-7,
+        friction: 0.5774,
+        ..Default::default()
+    };
+    let mut w = World::new(
+        vec![oval(2e-3), oval(1e-3)],
+        area_law(0.3).build().unwrap(),
+        params,
+    );
     let a = w.add_particle(0, Vec2::new(0.0, 0.0), 0.4, RHO);
     let b = w.add_particle(1, Vec2::new(3.2e-3, 0.8e-3), -0.7, RHO);
     w.particles.vel[a] = Vec2::new(0.3, 0.05);
@@ -46,15 +62,28 @@ fn free_oblique_collision_conserves_momentum_and_angular_momentum() {
     }
     assert!(touched > 100, "the particles must collide");
     let (l1, h1) = momenta(&w);
-    assert!((l1 - l0).norm() <= 1e-12 * l0.norm().max(1e-3), "linear momentum {l0:?} → {l1:?}");
-    assert!((h1 - h0).abs() <= 1e-10 * h0.abs().max(1e-6), "angular momentum {h0} → {h1}");
+    assert!(
+        (l1 - l0).norm() <= 1e-12 * l0.norm().max(1e-3),
+        "linear momentum {l0:?} → {l1:?}"
+    );
+    assert!(
+        (h1 - h0).abs() <= 1e-10 * h0.abs().max(1e-6),
+        "angular momentum {h0} → {h1}"
+    );
 }
 
 #[test]
 fn elastic_collisions_conserve_energy_without_damping() {
     // head-on, symmetric: the area law is then exactly conservative
-    let params = WorldParams { dt: 1e-7, ..Default::default() };
-    let mut w = World::new(vec![oval(2e-3)], area_law(0.0).build().unwrap(), params.clone());
+    let params = WorldParams {
+        dt: 1e-7,
+        ..Default::default()
+    };
+    let mut w = World::new(
+        vec![oval(2e-3)],
+        area_law(0.0).build().unwrap(),
+        params.clone(),
+    );
     let a = w.add_particle(0, Vec2::new(0.0, 0.0), 0.0, RHO);
     let b = w.add_particle(0, Vec2::new(4.5e-3, 0.0), 0.0, RHO);
     w.particles.vel[a] = Vec2::new(0.5, 0.0);
@@ -69,7 +98,11 @@ fn elastic_collisions_conserve_energy_without_damping() {
     assert!(w.particles.vel[a].x < 0.0, "A must bounce back");
 
     // oblique and spinning, frictionless: the energy drift stays bounded
-    let mut w = World::new(vec![oval(2e-3), oval(1e-3)], area_law(0.0).build().unwrap(), params);
+    let mut w = World::new(
+        vec![oval(2e-3), oval(1e-3)],
+        area_law(0.0).build().unwrap(),
+        params,
+    );
     let a = w.add_particle(0, Vec2::new(0.0, 0.0), 0.3, RHO);
     let b = w.add_particle(1, Vec2::new(3.4e-3, 1.0e-3), 1.1, RHO);
     w.particles.vel[a] = Vec2::new(0.4, 0.0);
@@ -93,8 +126,16 @@ fn normal_impact_restitution_matches_dashpot_closed_form() {
     let omega0 = (k / mstar).sqrt();
     for &zeta in &[0.05, 0.2] {
         let gamma = 2.0 * zeta * omega0;
-        let law = LawSpec::Linear(LinearSpringDashpot { normal_stiffness: k, tangential_stiffness: 0.0, normal_damping: gamma, tangential_damping: 0.0 });
-        let params = WorldParams { dt: 0.005 / omega0, ..Default::default() };
+        let law = LawSpec::Linear(LinearSpringDashpot {
+            normal_stiffness: k,
+            tangential_stiffness: 0.0,
+            normal_damping: gamma,
+            tangential_damping: 0.0,
+        });
+        let params = WorldParams {
+            dt: 0.005 / omega0,
+            ..Default::default()
+        };
         let mut w = World::new(vec![d.clone()], law.build().unwrap(), params);
         let a = w.add_particle(0, Vec2::new(0.0, 0.0), 0.0, RHO);
         let b = w.add_particle(0, Vec2::new(2.0 * r + 1e-6, 0.0), 0.0, RHO);
@@ -112,7 +153,10 @@ fn normal_impact_restitution_matches_dashpot_closed_form() {
         let phase = std::f64::consts::PI - (2.0 * zeta * sq / (1.0 - 2.0 * zeta * zeta)).atan();
         let tstar = phase / wd;
         let closed = (-zeta * omega0 * tstar).exp() * (phase.cos() - zeta / sq * phase.sin()).abs();
-        assert!((e / closed - 1.0).abs() < 2e-3, "ζ = {zeta}: e = {e}, closed form {closed}");
+        assert!(
+            (e / closed - 1.0).abs() < 2e-3,
+            "ζ = {zeta}: e = {e}, closed form {closed}"
+        );
         // the classic formula (contact ending at δ = 0) is the lower bound
         let classic = (-zeta * std::f64::consts::PI / sq).exp();
         assert!(e > classic);
@@ -139,8 +183,16 @@ fn incline_run(incline_deg: f64) -> (f64, f64, f64) {
         }
     }
     let psi = -0.5 * (lo + hi);
-    let params = WorldParams { dt: 1e-6, gravity: Vec2::new(9.81 * th.sin(), -9.81 * th.cos()), ..Default::default() };
-    let mut w = World::new(vec![o.polyarc().unwrap()], area_law(0.5).build().unwrap(), params);
+    let params = WorldParams {
+        dt: 1e-6,
+        gravity: Vec2::new(9.81 * th.sin(), -9.81 * th.cos()),
+        ..Default::default()
+    };
+    let mut w = World::new(
+        vec![o.polyarc().unwrap()],
+        area_law(0.5).build().unwrap(),
+        params,
+    );
     w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), mu));
     let centre = Vec2::new(0.0, r2 - 1.4e-8);
     let i = w.add_particle(0, centre + Vec2::new(0.0, -h).rotate(psi), psi, RHO);
@@ -158,13 +210,22 @@ fn incline_run(incline_deg: f64) -> (f64, f64, f64) {
 #[test]
 fn oval_slides_on_incline_exactly_above_wall_friction_angle() {
     let (v1, v2, spin) = incline_run(9.5);
-    assert!(v1.abs() < 1e-4 && v2.abs() < 1e-4 && spin.abs() < 0.1, "at 9.5° the oval must stick, v = {v1}, {v2}, ω = {spin}");
+    assert!(
+        v1.abs() < 1e-4 && v2.abs() < 1e-4 && spin.abs() < 0.1,
+        "at 9.5° the oval must stick, v = {v1}, {v2}, ω = {spin}"
+    );
     let (v1, v2, spin) = incline_run(10.5);
     let th = 10.5f64.to_radians();
     let acc = 9.81 * (th.sin() - 10f64.to_radians().tan() * th.cos());
     let measured = (v2 - v1) / 0.1;
-    assert!((measured / acc - 1.0).abs() < 0.02, "sliding acceleration {measured}, closed form g(sin θ − μ cos θ) = {acc}");
-    assert!(spin.abs() < 1.0, "a sliding oval does not roll (small rocking only), ω = {spin}");
+    assert!(
+        (measured / acc - 1.0).abs() < 0.02,
+        "sliding acceleration {measured}, closed form g(sin θ − μ cos θ) = {acc}"
+    );
+    assert!(
+        spin.abs() < 1.0,
+        "a sliding oval does not roll (small rocking only), ω = {spin}"
+    );
 }
 
 fn box_walls(w: &mut World, width: f64, height: f64, mu: f64) {
@@ -193,10 +254,20 @@ pub fn oval_rain(cols: usize, rows: usize) -> World {
             let k = r * cols + c;
             let shape = [0, 1, 2, 2][k % 4];
             let x = pitch * (c as f64 + 0.6) + if r % 2 == 0 { 0.0 } else { 0.3e-3 };
-            w.add_particle(shape, Vec2::new(x, pitch * (r as f64 + 0.6)), 0.7 * k as f64, RHO);
+            w.add_particle(
+                shape,
+                Vec2::new(x, pitch * (r as f64 + 0.6)),
+                0.7 * k as f64,
+                RHO,
+            );
         }
     }
-    box_walls(&mut w, pitch * (cols as f64 + 0.2), pitch * (rows as f64 + 3.0), 10f64.to_radians().tan());
+    box_walls(
+        &mut w,
+        pitch * (cols as f64 + 0.2),
+        pitch * (rows as f64 + 3.0),
+        10f64.to_radians().tan(),
+    );
     w
 }
 
@@ -213,7 +284,11 @@ fn pile_of_ovals_comes_to_rest_under_gravity() {
     let ke_per = w.kinetic_energy() / n;
     // kinetic energy per particle tiny against its potential energy per mm of height
     assert!(ke_per < 1e-4 * m * 9.81 * 1e-3, "KE per particle {ke_per}");
-    assert!(w.unbalanced_force_ratio() < 0.01, "unbalanced ratio {}", w.unbalanced_force_ratio());
+    assert!(
+        w.unbalanced_force_ratio() < 0.01,
+        "unbalanced ratio {}",
+        w.unbalanced_force_ratio()
+    );
     // at rest the floor carries the whole weight
     let weight: f64 = w.particles.mass.iter().sum::<f64>() * 9.81;
     assert!((w.walls[0].normal_force() / weight - 1.0).abs() < 0.01);
@@ -225,18 +300,37 @@ fn pile_of_ovals_comes_to_rest_under_gravity() {
 fn stress_servo_holds_target_force() {
     // an oval squeezed between a fixed floor and a servo-controlled lid, no gravity
     let o = oval(2e-3);
-    let params = WorldParams { dt: 2e-7, local_damping: 0.7, damping_mode: LocalDamping::All, ..Default::default() };
+    let params = WorldParams {
+        dt: 2e-7,
+        local_damping: 0.7,
+        damping_mode: LocalDamping::All,
+        ..Default::default()
+    };
     let mut w = World::new(vec![o], area_law(0.3).build().unwrap(), params);
     w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.2));
-    let lid = w.add_wall(Wall::new(Vec2::new(0.0, 2.05e-3), Vec2::new(0.0, -1.0), 0.2));
+    let lid = w.add_wall(Wall::new(
+        Vec2::new(0.0, 2.05e-3),
+        Vec2::new(0.0, -1.0),
+        0.2,
+    ));
     w.add_particle(0, Vec2::new(0.0, 1e-3), 0.0, RHO);
     let target = 200.0; // N/m
-    w.walls[lid].normal_control = AxisControl::Servo { target, relaxation: 0.5, max_speed: 0.05 };
+    w.walls[lid].normal_control = AxisControl::Servo {
+        target,
+        relaxation: 0.5,
+        max_speed: 0.05,
+    };
     for _ in 0..50_000 {
         w.step().unwrap();
     }
     let f = w.walls[lid].normal_force();
-    assert!((f / target - 1.0).abs() < 0.005, "lid force {f} vs target {target}");
-    assert!((w.walls[0].normal_force() / target - 1.0).abs() < 0.005, "floor carries the same force");
+    assert!(
+        (f / target - 1.0).abs() < 0.005,
+        "lid force {f} vs target {target}"
+    );
+    assert!(
+        (w.walls[0].normal_force() / target - 1.0).abs() < 0.005,
+        "floor carries the same force"
+    );
     assert!(w.walls[lid].velocity.norm() < 1e-4);
 }

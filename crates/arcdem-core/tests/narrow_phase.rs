@@ -8,7 +8,10 @@ use common::*;
 use proptest::prelude::*;
 
 fn oval(a: f64) -> Polyarc {
-    Oval::new(a, a / 2.0, EndArc::AreaPreserving).unwrap().polyarc().unwrap()
+    Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+        .unwrap()
+        .polyarc()
+        .unwrap()
 }
 
 /// Overlap by polygon clipping: (area, centroid).
@@ -41,11 +44,22 @@ fn overlap_matches_polygon_clipping_including_arc_junctions() {
         let (ca, cc) = clipped(&a, Vec2::ZERO, ta, &b, xb, tb);
         let g = polyarc_polyarc(&world_arcs(&a, Vec2::ZERO, ta), &world_arcs(&b, xb, tb));
         let Some(g) = g else {
-            assert!(ca < 1e-12 * 1e-6, "case {k}: clipping finds area {ca} but no contact was found");
+            assert!(
+                ca < 1e-12 * 1e-6,
+                "case {k}: clipping finds area {ca} but no contact was found"
+            );
             continue;
         };
-        assert!(((g.area - ca) / ca).abs() < 2e-4, "case {k}: area {} vs clip {ca}", g.area);
-        assert!((g.point - cc).norm() < 1e-3 * depth.max(1e-5), "case {k}: centroid off by {}", (g.point - cc).norm());
+        assert!(
+            ((g.area - ca) / ca).abs() < 2e-4,
+            "case {k}: area {} vs clip {ca}",
+            g.area
+        );
+        assert!(
+            (g.point - cc).norm() < 1e-3 * depth.max(1e-5),
+            "case {k}: centroid off by {}",
+            (g.point - cc).norm()
+        );
         assert!((g.p2 - g.p1).norm() > 0.0 && (g.chord - (g.p2 - g.p1).norm()).abs() < 1e-12);
         assert!(g.normal.dot(xb) > 0.0, "normal must point from A to B");
         // count overlaps that reach over a junction: an arc end point of A lies inside B
@@ -55,7 +69,10 @@ fn overlap_matches_polygon_clipping_including_arc_junctions() {
             junction_cases += 1;
         }
     }
-    assert!(junction_cases >= 3, "only {junction_cases} cases crossed a junction");
+    assert!(
+        junction_cases >= 3,
+        "only {junction_cases} cases crossed a junction"
+    );
 }
 
 fn point_in_convex(p: Vec2, poly: &[Vec2]) -> bool {
@@ -73,7 +90,11 @@ fn deep_junction_overlap_tip_into_side() {
     let (ca, cc) = clipped(&a, xa, ta, &b, Vec2::ZERO, 0.0);
     assert!(((g.area - ca) / ca).abs() < 1e-5, "{} vs {ca}", g.area);
     assert!((g.point - cc).norm() < 1e-8);
-    assert!((g.normal - Vec2::new(0.0, -1.0)).norm() < 1e-9, "normal {:?}", g.normal);
+    assert!(
+        (g.normal - Vec2::new(0.0, -1.0)).norm() < 1e-9,
+        "normal {:?}",
+        g.normal
+    );
     assert!((g.depth - 0.9e-3).abs() < 1e-9, "depth {}", g.depth);
 }
 
@@ -84,9 +105,16 @@ fn small_overlap_asymptotics_for_circles() {
     let db = Polyarc::disc(rb).unwrap();
     for &delta in &[1e-5 * rb, 1e-4 * rb, 1e-3 * rb] {
         let xb = Vec2::new(ra + rb - delta, 0.0);
-        let g = polyarc_polyarc(&world_arcs(&da, Vec2::ZERO, 0.3), &world_arcs(&db, xb, -1.0)).unwrap();
+        let g = polyarc_polyarc(
+            &world_arcs(&da, Vec2::ZERO, 0.3),
+            &world_arcs(&db, xb, -1.0),
+        )
+        .unwrap();
         let ratio = g.equivalent_depth() / (2.0 * delta / 3.0);
-        assert!((ratio - 1.0).abs() < 1e-3, "A/ℓ = {ratio} × 2δ/3 at δ = {delta}");
+        assert!(
+            (ratio - 1.0).abs() < 1e-3,
+            "A/ℓ = {ratio} × 2δ/3 at δ = {delta}"
+        );
         assert!((g.depth - delta).abs() < 1e-9 * delta.max(1e-12) + 1e-18);
         let rstar = ra * rb / (ra + rb);
         let a_asym = 4.0 / 3.0 * (2.0 * rstar).sqrt() * delta.powf(1.5);
@@ -109,10 +137,19 @@ fn wall_overlap_matches_clipping_across_junctions() {
         let h = s.support(-std::f64::consts::FRAC_PI_2 - th);
         let x = Vec2::new(0.3e-3, h - pen);
         let g = polyarc_wall(&world_arcs(&s, x, th), w0, nw).unwrap();
-        let big = vec![Vec2::new(-1.0, -1.0), Vec2::new(1.0, -1.0), Vec2::new(1.0, 0.0), Vec2::new(-1.0, 0.0)];
+        let big = vec![
+            Vec2::new(-1.0, -1.0),
+            Vec2::new(1.0, -1.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(-1.0, 0.0),
+        ];
         let c = clip_convex(&world_polygon(&s, x, th, 20_000), &big);
         let (ca, cc) = polygon_area_centroid(&c);
-        assert!(((g.area - ca) / ca).abs() < 2e-4, "case {k}: {} vs {ca}", g.area);
+        assert!(
+            ((g.area - ca) / ca).abs() < 2e-4,
+            "case {k}: {} vs {ca}",
+            g.area
+        );
         assert!((g.point - cc).norm() < 1e-3 * pen);
         assert!((g.depth - pen).abs() < 1e-12, "depth {} vs {pen}", g.depth);
         assert_eq!(g.normal, -nw);
@@ -120,7 +157,14 @@ fn wall_overlap_matches_clipping_across_junctions() {
 }
 
 fn arb_pose() -> impl Strategy<Value = (f64, f64, f64, f64, f64, f64)> {
-    (0.0..6.3f64, 0.0..6.3f64, 0.0..6.3f64, 0.01f64..0.6, -3.0..3.0f64, -3.0..3.0f64)
+    (
+        0.0..6.3f64,
+        0.0..6.3f64,
+        0.0..6.3f64,
+        0.01f64..0.6,
+        -3.0..3.0f64,
+        -3.0..3.0f64,
+    )
 }
 
 proptest! {

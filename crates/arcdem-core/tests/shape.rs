@@ -25,7 +25,11 @@ fn area_preserving_oval_matches_design_table() {
 
 #[test]
 fn oval_closed_forms_match_quadrature_and_polygon() {
-    for (a, b, rule) in [(2e-3, 1e-3, EndArc::AreaPreserving), (0.5e-3, 0.25e-3, EndArc::Osculating), (3.0, 1.0, EndArc::FractionOfMinor(0.3))] {
+    for (a, b, rule) in [
+        (2e-3, 1e-3, EndArc::AreaPreserving),
+        (0.5e-3, 0.25e-3, EndArc::Osculating),
+        (3.0, 1.0, EndArc::FractionOfMinor(0.3)),
+    ] {
         let o = Oval::new(a, b, rule).unwrap();
         let p = o.polyarc().unwrap();
         assert!(rel(p.area(), o.area()) < 1e-12);
@@ -36,7 +40,10 @@ fn oval_closed_forms_match_quadrature_and_polygon() {
         assert!(rel(pa, p.area()) < 1e-6, "area {pa} vs {}", p.area());
         assert!(pc.norm() < 1e-6 * a);
         assert!(rel(polygon_polar_moment(&poly, pc), p.polar_moment()) < 1e-6);
-        assert!(rel(p.bounding_radius(), a) < 1e-12, "bounding radius must be a");
+        assert!(
+            rel(p.bounding_radius(), a) < 1e-12,
+            "bounding radius must be a"
+        );
     }
 }
 
@@ -45,7 +52,9 @@ fn oval_closed_forms_match_quadrature_and_polygon() {
 pub fn egg(offset: Vec2) -> Vec<Arc> {
     let s = [-0.8, 0.9, 2.0, 3.4, 4.6];
     let e = [0.9, 2.0, 3.4, 4.6, 2.0 * PI - 0.8];
-    let w: Vec<Vec2> = (0..5).map(|k| Vec2::from_angle(e[k]) - Vec2::from_angle(s[k])).collect();
+    let w: Vec<Vec2> = (0..5)
+        .map(|k| Vec2::from_angle(e[k]) - Vec2::from_angle(s[k]))
+        .collect();
     let mut r = vec![1.0, 3.0, 0.6];
     let rhs = -(w[0] * r[0] + w[1] * r[1] + w[2] * r[2]);
     let det = w[3].cross(w[4]);
@@ -55,8 +64,13 @@ pub fn egg(offset: Vec2) -> Vec<Arc> {
     let mut c = offset;
     let mut arcs = Vec::new();
     for k in 0..5 {
-        arcs.push(Arc { centre: c, radius: r[k], start: s[k], end: e[k] });
-        c = c + Vec2::from_angle(e[k]) * (r[k] - r[(k + 1) % 5]);
+        arcs.push(Arc {
+            centre: c,
+            radius: r[k],
+            start: s[k],
+            end: e[k],
+        });
+        c += Vec2::from_angle(e[k]) * (r[k] - r[(k + 1) % 5]);
     }
     arcs
 }
@@ -64,7 +78,10 @@ pub fn egg(offset: Vec2) -> Vec<Arc> {
 #[test]
 fn general_polyarc_mass_properties_match_polygon() {
     let p = Polyarc::new(egg(Vec2::new(3.0, -2.0))).unwrap();
-    assert!(p.original_centroid().norm() > 1.0, "centroid must be found, not assumed");
+    assert!(
+        p.original_centroid().norm() > 1.0,
+        "centroid must be found, not assumed"
+    );
     let poly = p.polygon(400_000);
     let (pa, pc) = polygon_area_centroid(&poly);
     assert!(rel(pa, p.area()) < 1e-6, "{pa} vs {}", p.area());
@@ -74,7 +91,14 @@ fn general_polyarc_mass_properties_match_polygon() {
     assert!(rel(p.bounding_radius(), rb) < 1e-9);
     // a shifted oval: centroid found, properties unchanged
     let o = Oval::new(3.0, 1.2, EndArc::FractionOfMinor(0.4)).unwrap();
-    let shifted: Vec<Arc> = o.arcs().into_iter().map(|a| Arc { centre: a.centre + Vec2::new(5.0, 7.0), ..a }).collect();
+    let shifted: Vec<Arc> = o
+        .arcs()
+        .into_iter()
+        .map(|a| Arc {
+            centre: a.centre + Vec2::new(5.0, 7.0),
+            ..a
+        })
+        .collect();
     let q = Polyarc::new(shifted).unwrap();
     assert!((q.original_centroid() - Vec2::new(5.0, 7.0)).norm() < 1e-9);
     assert!(rel(q.polar_moment(), o.polar_moment()) < 1e-12);
@@ -87,11 +111,24 @@ fn asymmetric_three_arc_polyarc_matches_polygon() {
     let (big, small) = (3.0, 0.5);
     let mut arcs = Vec::new();
     let mut c = Vec2::new(0.0, -(big - 1.0));
-    let angles = [(PI / 3.0, PI - PI / 3.0), (PI - PI / 3.0, PI + PI / 3.0 - 0.2)];
+    let angles = [
+        (PI / 3.0, PI - PI / 3.0),
+        (PI - PI / 3.0, PI + PI / 3.0 - 0.2),
+    ];
     // big arc centred below, small arc left, then mirror: verify by validation
-    arcs.push(Arc { centre: c, radius: big, start: angles[0].0, end: angles[0].1 });
-    c = c + Vec2::from_angle(angles[0].1) * (big - small);
-    arcs.push(Arc { centre: c, radius: small, start: angles[1].0, end: angles[1].1 });
+    arcs.push(Arc {
+        centre: c,
+        radius: big,
+        start: angles[0].0,
+        end: angles[0].1,
+    });
+    c += Vec2::from_angle(angles[0].1) * (big - small);
+    arcs.push(Arc {
+        centre: c,
+        radius: small,
+        start: angles[1].0,
+        end: angles[1].1,
+    });
     let res = Polyarc::new(arcs);
     assert!(res.is_err(), "an open chain must be rejected");
     assert!(res.unwrap_err().to_string().contains("2π"));
@@ -102,14 +139,20 @@ fn invalid_polyarcs_are_rejected_with_reasons() {
     let o = Oval::new(2.0, 1.0, EndArc::AreaPreserving).unwrap();
     let mut arcs = o.arcs();
     arcs[1].radius = -1.0;
-    assert!(Polyarc::new(arcs).unwrap_err().to_string().contains("arc 1: radius"));
+    assert!(Polyarc::new(arcs)
+        .unwrap_err()
+        .to_string()
+        .contains("arc 1: radius"));
     let mut arcs = o.arcs();
     arcs[2].start += 0.01;
     let e = Polyarc::new(arcs).unwrap_err().to_string();
     assert!(e.contains("2π") || e.contains("tangent"), "{e}");
     let mut arcs = o.arcs();
     arcs[2].centre.x += 0.01;
-    assert!(Polyarc::new(arcs).unwrap_err().to_string().contains("not closed"));
+    assert!(Polyarc::new(arcs)
+        .unwrap_err()
+        .to_string()
+        .contains("not closed"));
     // not tangent: rotate the normal ranges of one arc while keeping the span total
     let mut arcs = o.arcs();
     arcs[1].start += 0.05;
@@ -127,7 +170,10 @@ fn disc_and_support_points() {
     let d = Polyarc::disc(0.5).unwrap();
     assert!(rel(d.area(), PI * 0.25) < 1e-13);
     assert!(rel(d.polar_moment(), PI * 0.5f64.powi(4) / 2.0) < 1e-13);
-    let o = Oval::new(2.0, 1.0, EndArc::AreaPreserving).unwrap().polyarc().unwrap();
+    let o = Oval::new(2.0, 1.0, EndArc::AreaPreserving)
+        .unwrap()
+        .polyarc()
+        .unwrap();
     assert!(rel(o.support(0.0), 2.0) < 1e-12);
     assert!(rel(o.support(PI / 2.0), 1.0) < 1e-12);
     // support function equals the max over a fine polygon in every direction

@@ -123,15 +123,31 @@ impl Wall {
     pub fn update_velocity(&mut self, dt: f64) {
         let vn = match self.normal_control {
             AxisControl::Velocity { speed } => speed,
-            AxisControl::Servo { target, relaxation, max_speed } => {
-                servo(target - self.normal_force(), self.normal_stiffness_sum + self.normal_damping_sum / dt, relaxation, max_speed, dt)
-            }
+            AxisControl::Servo {
+                target,
+                relaxation,
+                max_speed,
+            } => servo(
+                target - self.normal_force(),
+                self.normal_stiffness_sum + self.normal_damping_sum / dt,
+                relaxation,
+                max_speed,
+                dt,
+            ),
         };
         let vt = match self.tangential_control {
             AxisControl::Velocity { speed } => speed,
-            AxisControl::Servo { target, relaxation, max_speed } => {
-                servo(self.tangential_force() - target, self.tangential_stiffness_sum, relaxation, max_speed, dt)
-            }
+            AxisControl::Servo {
+                target,
+                relaxation,
+                max_speed,
+            } => servo(
+                self.tangential_force() - target,
+                self.tangential_stiffness_sum,
+                relaxation,
+                max_speed,
+                dt,
+            ),
         };
         self.velocity = self.normal * vn + self.tangent() * vt;
     }

@@ -32,7 +32,10 @@ pub struct VerletList {
 impl VerletList {
     /// An empty list with skin `skin` (m).
     pub fn new(skin: f64) -> Self {
-        VerletList { skin, ..Default::default() }
+        VerletList {
+            skin,
+            ..Default::default()
+        }
     }
 
     /// True when some particle moved more than s/2 since the last build (or never built).
@@ -41,7 +44,10 @@ impl VerletList {
             return true;
         }
         let lim = 0.25 * self.skin * self.skin;
-        pos.par_iter().zip(&self.reference).any(|(p, r)| (*p - *r).norm2() > lim)
+        pos.par_iter()
+            .zip(&self.reference)
+            .with_min_len(256)
+            .any(|(p, r)| (*p - *r).norm2() > lim)
     }
 
     /// Rebuild from the cell grid.

@@ -44,5 +44,7 @@ pub fn local_damping_force(alpha: f64, force: f64, velocity: f64) -> f64 {
 /// min(√(m/k), √(I/(k R_b²))).
 #[inline]
 pub fn particle_time_scale(mass: f64, inertia: f64, bounding_radius: f64, k: f64) -> f64 {
-    (mass / k).sqrt().min((inertia / (k * bounding_radius * bounding_radius)).sqrt())
+    (mass / k)
+        .sqrt()
+        .min((inertia / (k * bounding_radius * bounding_radius)).sqrt())
 }

@@ -16,7 +16,14 @@ struct Crossing {
 
 /// Intersections of the circles of arcs `ai` and `bj` that lie on both arcs.
 #[inline]
-fn arc_arc_crossings(ai: &WorldArc, ia: usize, bj: &WorldArc, ib: usize, out: &mut [Crossing; MAX_CROSS], n: &mut usize) {
+fn arc_arc_crossings(
+    ai: &WorldArc,
+    ia: usize,
+    bj: &WorldArc,
+    ib: usize,
+    out: &mut [Crossing; MAX_CROSS],
+    n: &mut usize,
+) {
     let d = bj.c - ai.c;
     let d2 = d.norm2();
     let rs = ai.r + bj.r;
@@ -46,8 +53,16 @@ fn arc_arc_crossings(ai: &WorldArc, ia: usize, bj: &WorldArc, ib: usize, out: &m
             // entering B when A's CCW tangent points against B's outward normal
             let entering = ua.perp().dot(ub) < 0.0;
             out[*n] = Crossing {
-                a: OutlinePoint { arc: ia, t: ai.param(ua), p },
-                b: OutlinePoint { arc: ib, t: bj.param(ub), p },
+                a: OutlinePoint {
+                    arc: ia,
+                    t: ai.param(ua),
+                    p,
+                },
+                b: OutlinePoint {
+                    arc: ib,
+                    t: bj.param(ub),
+                    p,
+                },
                 entering,
             };
             *n += 1;
@@ -60,8 +75,16 @@ fn arc_arc_crossings(ai: &WorldArc, ia: usize, bj: &WorldArc, ib: usize, out: &m
 /// other, which the caller's bounding-circle test and overlap checks must rule out).
 pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry> {
     let mut cr = [Crossing {
-        a: OutlinePoint { arc: 0, t: 0.0, p: Vec2::ZERO },
-        b: OutlinePoint { arc: 0, t: 0.0, p: Vec2::ZERO },
+        a: OutlinePoint {
+            arc: 0,
+            t: 0.0,
+            p: Vec2::ZERO,
+        },
+        b: OutlinePoint {
+            arc: 0,
+            t: 0.0,
+            p: Vec2::ZERO,
+        },
         entering: false,
     }; MAX_CROSS];
     let mut n = 0;
@@ -75,7 +98,11 @@ pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry
     }
     // Sort along A (arc index, then parameter) and drop duplicates found at arc junctions.
     let key = |c: &Crossing| (c.a.arc, c.a.t);
-    cr[..n].sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap_or(std::cmp::Ordering::Equal));
+    cr[..n].sort_by(|x, y| {
+        key(x)
+            .partial_cmp(&key(y))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
     let mut m = 0;
     for i in 0..n {
@@ -116,7 +143,11 @@ pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry
         *o = k;
     }
     let bkey = |k: usize| (cr[k].b.arc, cr[k].b.t);
-    border[..m].sort_by(|&x, &y| bkey(x).partial_cmp(&bkey(y)).unwrap_or(std::cmp::Ordering::Equal));
+    border[..m].sort_by(|&x, &y| {
+        bkey(x)
+            .partial_cmp(&bkey(y))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     let p1 = at(0).a.p;
     let mut region = Region::new(p1, normal);
     for k in (0..m).step_by(2) {
@@ -199,7 +230,11 @@ pub fn disc_disc(ca: Vec2, ra: f64, cb: Vec2, rb: f64, with_area: bool) -> Optio
         let xa = ca + normal * off(ra, ta, sa);
         let xb = cb - normal * off(rb, tb, sb);
         g.area = sa + sb;
-        g.point = if g.area > 0.0 { (xa * sa + xb * sb) / g.area } else { chord_mid };
+        g.point = if g.area > 0.0 {
+            (xa * sa + xb * sb) / g.area
+        } else {
+            chord_mid
+        };
         g.chord = 2.0 * h;
         g.p1 = chord_mid - normal.perp() * h;
         g.p2 = chord_mid + normal.perp() * h;

@@ -9,7 +9,14 @@ use crate::math::Vec2;
 /// normal `nw` points into the specimen (B = the wall side). The geometry's normal is `−nw`
 /// (from the particle into the wall), its depth the penetration of the deepest point.
 pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometry> {
-    let mut pts: [(OutlinePoint, bool); 8] = [(OutlinePoint { arc: 0, t: 0.0, p: Vec2::ZERO }, false); 8];
+    let mut pts: [(OutlinePoint, bool); 8] = [(
+        OutlinePoint {
+            arc: 0,
+            t: 0.0,
+            p: Vec2::ZERO,
+        },
+        false,
+    ); 8];
     let mut n = 0;
     let tw = nw.perp();
     for (k, arc) in a.iter().enumerate() {
@@ -27,7 +34,14 @@ pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometr
             let u = rel / arc.r;
             if arc.contains(u) && n < pts.len() {
                 let entering = u.perp().dot(nw) < 0.0;
-                pts[n] = (OutlinePoint { arc: k, t: arc.param(u), p: arc.c + rel }, entering);
+                pts[n] = (
+                    OutlinePoint {
+                        arc: k,
+                        t: arc.param(u),
+                        p: arc.c + rel,
+                    },
+                    entering,
+                );
                 n += 1;
             }
         }
@@ -36,7 +50,11 @@ pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometr
         return None;
     }
     let key = |x: &(OutlinePoint, bool)| (x.0.arc, x.0.t);
-    pts[..n].sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap_or(std::cmp::Ordering::Equal));
+    pts[..n].sort_by(|x, y| {
+        key(x)
+            .partial_cmp(&key(y))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     let scale = a.iter().map(|w| w.r).fold(0.0, f64::max);
     let mut m = 0;
     for i in 0..n {
@@ -51,7 +69,11 @@ pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometr
     if m != 2 || pts[0].1 == pts[1].1 {
         return None;
     }
-    let (entry, exit) = if pts[0].1 { (pts[0].0, pts[1].0) } else { (pts[1].0, pts[0].0) };
+    let (entry, exit) = if pts[0].1 {
+        (pts[0].0, pts[1].0)
+    } else {
+        (pts[1].0, pts[0].0)
+    };
     let normal = -nw;
     let mut region = Region::new(entry.p, normal);
     region.walk(a, entry, exit, true);

@@ -175,7 +175,13 @@ impl Region {
 
     /// Walk the outline `arcs` counter-clockwise from `from` to `to`, adding vertices (from and
     /// every junction passed, not `to`) and arc segments.
-    pub fn walk(&mut self, arcs: &[WorldArc], from: OutlinePoint, to: OutlinePoint, far_side: bool) {
+    pub fn walk(
+        &mut self,
+        arcs: &[WorldArc],
+        from: OutlinePoint,
+        to: OutlinePoint,
+        far_side: bool,
+    ) {
         let n = arcs.len();
         self.vertex(from.p);
         if from.arc == to.arc && (arcs[from.arc].is_full() || to.t >= from.t) {

@@ -93,7 +93,13 @@ impl Oval {
     fn from_r1(a: f64, b: f64, r1: f64) -> Self {
         let r2 = (a * a + b * b - 2.0 * a * r1) / (2.0 * (b - r1));
         let theta0 = (r2 - b).atan2(a - r1);
-        Oval { a, b, r1, r2, theta0 }
+        Oval {
+            a,
+            b,
+            r1,
+            r2,
+            theta0,
+        }
     }
 
     /// k = a − r1, the end-arc centre offset.
@@ -126,10 +132,30 @@ impl Oval {
     pub fn arcs(&self) -> Vec<Arc> {
         let (t0, k, h) = (self.theta0, self.k(), self.h());
         vec![
-            Arc { centre: Vec2::new(k, 0.0), radius: self.r1, start: -t0, end: t0 },
-            Arc { centre: Vec2::new(0.0, -h), radius: self.r2, start: t0, end: PI - t0 },
-            Arc { centre: Vec2::new(-k, 0.0), radius: self.r1, start: PI - t0, end: PI + t0 },
-            Arc { centre: Vec2::new(0.0, h), radius: self.r2, start: PI + t0, end: 2.0 * PI - t0 },
+            Arc {
+                centre: Vec2::new(k, 0.0),
+                radius: self.r1,
+                start: -t0,
+                end: t0,
+            },
+            Arc {
+                centre: Vec2::new(0.0, -h),
+                radius: self.r2,
+                start: t0,
+                end: PI - t0,
+            },
+            Arc {
+                centre: Vec2::new(-k, 0.0),
+                radius: self.r1,
+                start: PI - t0,
+                end: PI + t0,
+            },
+            Arc {
+                centre: Vec2::new(0.0, h),
+                radius: self.r2,
+                start: PI + t0,
+                end: 2.0 * PI - t0,
+            },
         ]
     }
 

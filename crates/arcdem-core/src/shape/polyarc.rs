@@ -74,7 +74,9 @@ impl Polyarc {
     /// consecutive arcs (not closed), or normal ranges that do not add up to 2π (not convex).
     pub fn new(arcs: Vec<Arc>) -> Result<Self, ShapeError> {
         if arcs.is_empty() {
-            return Err(ShapeError::Invalid("a polyarc needs at least one arc".into()));
+            return Err(ShapeError::Invalid(
+                "a polyarc needs at least one arc".into(),
+            ));
         }
         let mut size: f64 = 0.0;
         for (k, a) in arcs.iter().enumerate() {
@@ -85,7 +87,9 @@ impl Polyarc {
                 )));
             }
             if !(a.centre.is_finite() && a.start.is_finite() && a.end.is_finite()) {
-                return Err(ShapeError::Invalid(format!("arc {k}: non-finite centre or angle")));
+                return Err(ShapeError::Invalid(format!(
+                    "arc {k}: non-finite centre or angle"
+                )));
             }
             if a.span() <= 0.0 {
                 return Err(ShapeError::Invalid(format!(

@@ -60,7 +60,10 @@ pub fn clip_convex(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
 
 /// World polygon of a shape at pos/angle.
 pub fn world_polygon(s: &Polyarc, pos: Vec2, angle: f64, n: usize) -> Vec<Vec2> {
-    s.polygon(n).into_iter().map(|p| pos + p.rotate(angle)).collect()
+    s.polygon(n)
+        .into_iter()
+        .map(|p| pos + p.rotate(angle))
+        .collect()
 }
 
 /// World arcs of a shape at pos/angle.

@@ -26,7 +26,12 @@ pub struct LinearSpringDashpot {
 
 impl Default for LinearSpringDashpot {
     fn default() -> Self {
-        LinearSpringDashpot { normal_stiffness: 1e5, tangential_stiffness: 2e5 / 7.0, normal_damping: 0.0, tangential_damping: 0.0 }
+        LinearSpringDashpot {
+            normal_stiffness: 1e5,
+            tangential_stiffness: 2e5 / 7.0,
+            normal_damping: 0.0,
+            tangential_damping: 0.0,
+        }
     }
 }
 

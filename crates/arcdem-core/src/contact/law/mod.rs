@@ -54,7 +54,7 @@ pub struct ContactForce {
 
 /// A contact law.
 pub trait ContactLaw: Send + Sync + std::fmt::Debug {
-    /// Registry name (the config's `contact.law`).
+    /// Registry name (the config's `contact.law.kind`).
     fn name(&self) -> &'static str;
     /// Does the law need the overlap area and chord? (False lets discs skip the lens.)
     fn needs_area(&self) -> bool {
@@ -98,13 +98,17 @@ pub fn damping_ratio_for_restitution(e: f64) -> f64 {
 
 /// Chord of two circles of radii r1, r2 (r2 = ∞ for a line) overlapping by `depth`.
 pub fn lens_chord(depth: f64, r1: f64, r2: f64) -> f64 {
-    let rstar = if r2.is_finite() { r1 * r2 / (r1 + r2) } else { r1 };
+    let rstar = if r2.is_finite() {
+        r1 * r2 / (r1 + r2)
+    } else {
+        r1
+    };
     2.0 * (2.0 * rstar * depth).sqrt()
 }
 
-/// A contact law as written in a config file (`[contact]` section, key `law`).
+/// A contact law as written in a config file (`[contact.law]` table, key `kind`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LawSpec {
     /// F_n = K_A·A (default).
     OverlapArea(OverlapAreaLaw),
@@ -125,7 +129,9 @@ impl LawSpec {
     pub fn build(&self) -> Result<Box<dyn ContactLaw>, String> {
         match self {
             LawSpec::OverlapArea(l) => l.validate().map(|_| Box::new(*l) as Box<dyn ContactLaw>),
-            LawSpec::EquivalentDepth(l) => l.validate().map(|_| Box::new(*l) as Box<dyn ContactLaw>),
+            LawSpec::EquivalentDepth(l) => {
+                l.validate().map(|_| Box::new(*l) as Box<dyn ContactLaw>)
+            }
             LawSpec::Linear(l) => l.validate().map(|_| Box::new(*l) as Box<dyn ContactLaw>),
         }
     }

@@ -9,7 +9,10 @@
 //! Default K_A = 2.7×10¹² N/m³: physics.md §2.2's calibration for the paper's 4 mm rods at
 //! σ3 = 200 kPa (stiffness number κ ≈ 2000).
 
-use super::{coulomb_spring, dashpot, lens_chord, non_negative, positive, ContactForce, ContactLaw, PairMotion};
+use super::{
+    coulomb_spring, dashpot, lens_chord, non_negative, positive, ContactForce, ContactLaw,
+    PairMotion,
+};
 use crate::narrow_phase::ContactGeometry;
 use serde::{Deserialize, Serialize};
 
@@ -27,7 +30,11 @@ pub struct OverlapAreaLaw {
 
 impl Default for OverlapAreaLaw {
     fn default() -> Self {
-        OverlapAreaLaw { area_stiffness: 2.7e12, tangential_ratio: 0.5, damping_ratio: 0.0 }
+        OverlapAreaLaw {
+            area_stiffness: 2.7e12,
+            tangential_ratio: 0.5,
+            damping_ratio: 0.0,
+        }
     }
 }
 
@@ -45,12 +52,24 @@ impl ContactLaw for OverlapAreaLaw {
     }
     fn force(&self, g: &ContactGeometry, m: &PairMotion, history: f64) -> ContactForce {
         let kn = self.area_stiffness * g.chord;
-        let cn = if self.damping_ratio > 0.0 { dashpot(self.damping_ratio, m.mass, kn) } else { 0.0 };
+        let cn = if self.damping_ratio > 0.0 {
+            dashpot(self.damping_ratio, m.mass, kn)
+        } else {
+            0.0
+        };
         let fn_ = self.area_stiffness * g.area - cn * m.vn;
         let fn_ = fn_.max(0.0);
         let kt = self.tangential_ratio * kn;
         let (ft, sliding) = coulomb_spring(history, kt, m, fn_);
-        ContactForce { normal: fn_, tangential: ft, history: ft, normal_stiffness: kn, tangential_stiffness: kt, normal_damping: cn, sliding }
+        ContactForce {
+            normal: fn_,
+            tangential: ft,
+            history: ft,
+            normal_stiffness: kn,
+            tangential_stiffness: kt,
+            normal_damping: cn,
+            sliding,
+        }
     }
     fn stiffness_at(&self, depth: f64, r1: f64, r2: f64) -> f64 {
         self.area_stiffness * lens_chord(depth, r1, r2)

@@ -1,0 +1,129 @@
+//! `arcdem bench`: the standard workloads of shared/bench/README.md.
+//! DISC10K: 10 000 discs (sphere masses, as LAMMPS gives them in 2D), linear spring–dashpot,
+//! μ = 0.5, dt = 1 µs, gravity, four walls, from the settled pack shipped in `data/`.
+//! OVAL10K: 10 000 ovals of the paper's mix, overlap-area law, friction 30°/10°, gravity, in a
+//! 0.12 m wide box, deposited by the demo's shelf placement (seeded) — see the README for how
+//! far that is from a settled pack.
+use crate::config::Config;
+use anyhow::{bail, Context, Result};
+use arcdem_core::boundary::Wall;
+use arcdem_core::contact::law::{LawSpec, LinearSpringDashpot};
+use arcdem_core::shape::Polyarc;
+use arcdem_core::{Vec2, World, WorldParams};
+use serde::Serialize;
+use std::time::Instant;
+
+const DISC10K: &str = include_str!("../data/disc10k.txt");
+
+#[derive(Serialize)]
+pub struct BenchResult {
+    pub workload: String,
+    pub particles: usize,
+    pub steps: u64,
+    pub warmup_steps: u64,
+    pub threads: usize,
+    pub particle_steps_per_second: f64,
+    pub contacts_per_particle: f64,
+    pub wall_time_s: f64,
+    pub neighbour_rebuilds: u64,
+}
+
+pub fn disc10k() -> Result<World> {
+    let law = LawSpec::Linear(LinearSpringDashpot {
+        normal_stiffness: 1e5,
+        tangential_stiffness: 2e5 / 7.0,
+        normal_damping: 9.5e4,
+        tangential_damping: 4.75e4,
+    });
+    let params = WorldParams {
+        gravity: Vec2::new(0.0, -9.81),
+        dt: 1e-6,
+        friction: 0.5,
+        skin: 1e-4,
+        ..Default::default()
+    };
+    let mut rows = Vec::new();
+    for (ln, line) in DISC10K.lines().enumerate() {
+        if line.starts_with('#') || line.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|t| t.parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .with_context(|| format!("disc10k.txt line {}", ln + 1))?;
+        if v.len() != 6 {
+            bail!("disc10k.txt line {}: expected 6 columns", ln + 1);
+        }
+        rows.push(v);
+    }
+    let shapes: Vec<Polyarc> = rows
+        .iter()
+        .map(|r| Polyarc::disc(0.5 * r[3]))
+        .collect::<std::result::Result<_, _>>()?;
+    let mut w = World::new(shapes, law.build().map_err(|e| anyhow::anyhow!(e))?, params);
+    for (k, r) in rows.iter().enumerate() {
+        let (d, rho) = (r[3], 7800.0);
+        let m = rho * std::f64::consts::PI * d * d * d / 6.0;
+        let i = w.add_particle_with_mass(k, Vec2::new(r[1], r[2]), 0.0, m, 0.4 * m * 0.25 * d * d);
+        w.particles.vel[i] = Vec2::new(r[4], r[5]);
+    }
+    for (p, n) in [
+        ((0.0, 0.0), (0.0, 1.0)),
+        ((0.0, 0.24), (0.0, -1.0)),
+        ((0.0, 0.0), (1.0, 0.0)),
+        ((0.12, 0.0), (-1.0, 0.0)),
+    ] {
+        w.add_wall(Wall::new(Vec2::new(p.0, p.1), Vec2::new(n.0, n.1), 0.5));
+    }
+    Ok(w)
+}
+
+pub fn oval10k() -> Result<World> {
+    let mut cfg = Config::parse(crate::config::DEFAULT_CONFIG, "embedded default")?;
+    cfg.particles.count = 10_000;
+    cfg.container.width_mm = 120.0;
+    cfg.seed = 10_000;
+    crate::demo::build_world(&cfg)
+}
+
+pub fn run(workload: &str, threads: usize, steps: u64, warmup: u64) -> Result<BenchResult> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    pool.install(|| {
+        let mut w = match workload {
+            "disc10k" => disc10k()?,
+            "oval10k" => oval10k()?,
+            other => bail!("--workload {other}: unknown (known: disc10k, oval10k)"),
+        };
+        for _ in 0..warmup {
+            w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        let builds0 = w.neighbours.builds;
+        let mut contacts = 0usize;
+        let t = Instant::now();
+        for _ in 0..steps {
+            w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        let wall = t.elapsed().as_secs_f64();
+        contacts += w
+            .particles
+            .contacts
+            .iter()
+            .map(|&c| c as usize)
+            .sum::<usize>();
+        let n = w.particles.len();
+        Ok(BenchResult {
+            workload: workload.to_string(),
+            particles: n,
+            steps,
+            warmup_steps: warmup,
+            threads,
+            particle_steps_per_second: n as f64 * steps as f64 / wall,
+            contacts_per_particle: contacts as f64 / n as f64,
+            wall_time_s: wall,
+            neighbour_rebuilds: w.neighbours.builds - builds0,
+        })
+    })
+}
