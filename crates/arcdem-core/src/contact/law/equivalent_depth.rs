@@ -3,9 +3,7 @@
 //! A/ℓ → 2δ/3 for two circles, so the law is linear in the overlap depth δ with tangent
 //! stiffness ≈ ⅔ k_n, independent of the curvature of the touching arcs (physics.md §2.2).
 
-use super::{
-    coulomb_spring, dashpot, non_negative, positive, ContactForce, ContactLaw, PairMotion,
-};
+use super::{elastic_force, non_negative, positive, ContactForce, ContactLaw, PairMotion};
 use crate::narrow_phase::ContactGeometry;
 use serde::{Deserialize, Serialize};
 
@@ -45,24 +43,14 @@ impl ContactLaw for EquivalentDepthLaw {
     }
     fn force(&self, g: &ContactGeometry, m: &PairMotion, history: f64) -> ContactForce {
         let kn = 2.0 / 3.0 * self.normal_stiffness;
-        let cn = if self.damping_ratio > 0.0 {
-            dashpot(self.damping_ratio, m.mass, kn)
-        } else {
-            0.0
-        };
-        let fn_ = self.normal_stiffness * g.equivalent_depth() - cn * m.vn;
-        let fn_ = fn_.max(0.0);
-        let kt = self.tangential_ratio * kn;
-        let (ft, sliding) = coulomb_spring(history, kt, m, fn_);
-        ContactForce {
-            normal: fn_,
-            tangential: ft,
-            history: ft,
-            normal_stiffness: kn,
-            tangential_stiffness: kt,
-            normal_damping: cn,
-            sliding,
-        }
+        elastic_force(
+            self.normal_stiffness * g.equivalent_depth(),
+            kn,
+            self.tangential_ratio,
+            self.damping_ratio,
+            m,
+            history,
+        )
     }
     fn stiffness_at(&self, _depth: f64, _r1: f64, _r2: f64) -> f64 {
         2.0 / 3.0 * self.normal_stiffness

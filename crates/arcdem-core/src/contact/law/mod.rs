@@ -80,6 +80,36 @@ pub fn coulomb_spring(history: f64, kt: f64, motion: &PairMotion, normal: f64) -
     }
 }
 
+/// The common tail of the area-based laws: elastic normal force `elastic` with tangent
+/// stiffness `kn`, optional dashpot c_n = 2ζ√(m* k_n), no tension, Cundall–Strack friction with
+/// k_t = `tangential_ratio` × k_n.
+pub fn elastic_force(
+    elastic: f64,
+    kn: f64,
+    tangential_ratio: f64,
+    zeta: f64,
+    m: &PairMotion,
+    history: f64,
+) -> ContactForce {
+    let cn = if zeta > 0.0 {
+        dashpot(zeta, m.mass, kn)
+    } else {
+        0.0
+    };
+    let normal = (elastic - cn * m.vn).max(0.0);
+    let kt = tangential_ratio * kn;
+    let (ft, sliding) = coulomb_spring(history, kt, m, normal);
+    ContactForce {
+        normal,
+        tangential: ft,
+        history: ft,
+        normal_stiffness: kn,
+        tangential_stiffness: kt,
+        normal_damping: cn,
+        sliding,
+    }
+}
+
 /// Viscous damping coefficient c = 2ζ√(m k) (N·s/m²) for damping ratio ζ.
 #[inline]
 pub fn dashpot(zeta: f64, mass: f64, stiffness: f64) -> f64 {

@@ -10,8 +10,7 @@
 //! σ3 = 200 kPa (stiffness number κ ≈ 2000).
 
 use super::{
-    coulomb_spring, dashpot, lens_chord, non_negative, positive, ContactForce, ContactLaw,
-    PairMotion,
+    elastic_force, lens_chord, non_negative, positive, ContactForce, ContactLaw, PairMotion,
 };
 use crate::narrow_phase::ContactGeometry;
 use serde::{Deserialize, Serialize};
@@ -52,24 +51,14 @@ impl ContactLaw for OverlapAreaLaw {
     }
     fn force(&self, g: &ContactGeometry, m: &PairMotion, history: f64) -> ContactForce {
         let kn = self.area_stiffness * g.chord;
-        let cn = if self.damping_ratio > 0.0 {
-            dashpot(self.damping_ratio, m.mass, kn)
-        } else {
-            0.0
-        };
-        let fn_ = self.area_stiffness * g.area - cn * m.vn;
-        let fn_ = fn_.max(0.0);
-        let kt = self.tangential_ratio * kn;
-        let (ft, sliding) = coulomb_spring(history, kt, m, fn_);
-        ContactForce {
-            normal: fn_,
-            tangential: ft,
-            history: ft,
-            normal_stiffness: kn,
-            tangential_stiffness: kt,
-            normal_damping: cn,
-            sliding,
-        }
+        elastic_force(
+            self.area_stiffness * g.area,
+            kn,
+            self.tangential_ratio,
+            self.damping_ratio,
+            m,
+            history,
+        )
     }
     fn stiffness_at(&self, depth: f64, r1: f64, r2: f64) -> f64 {
         self.area_stiffness * lens_chord(depth, r1, r2)
