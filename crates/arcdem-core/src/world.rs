@@ -313,9 +313,9 @@ impl World {
             .for_each(|(i, out)| {
                 let (s, c) = p.angle[i].sin_cos();
                 let shape = &shapes[p.shape[i] as usize];
-                let mut v = Vec::with_capacity(stride);
-                WorldArc::place(shape, p.pos[i], c, s, &mut v);
-                out[..v.len()].copy_from_slice(&v);
+                for (slot, arc) in out.iter_mut().zip(WorldArc::placed(shape, p.pos[i], c, s)) {
+                    *slot = arc;
+                }
             });
     }
 
@@ -545,7 +545,6 @@ impl World {
     }
 
     fn sum_forces(&mut self) {
-        let n = self.particles.len();
         let nw = self.walls.len();
         let g = self.params.gravity;
         let (contacts, adj, start, wc) = (
@@ -588,7 +587,6 @@ impl World {
                 *m = ms;
                 *nc = count;
             });
-        let _ = n;
     }
 
     fn integrate(&mut self) {

@@ -101,13 +101,12 @@ pub fn run(workload: &str, threads: usize, steps: u64, warmup: u64) -> Result<Be
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let builds0 = w.neighbours.builds;
-        let mut contacts = 0usize;
         let t = Instant::now();
         for _ in 0..steps {
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let wall = t.elapsed().as_secs_f64();
-        contacts += w
+        let contacts: usize = w
             .particles
             .contacts
             .iter()

@@ -112,12 +112,10 @@ pub fn build_world(cfg: &Config) -> Result<World> {
         x += left + right + gap + jitter;
         row_h = row_h.max(down + up);
     }
-    let height = y + row_h + gap;
     let mu_w = cfg.contact.wall_friction_deg.to_radians().tan();
     w.add_wall(Wall::new(Vec2::new(0.0, 0.0), Vec2::new(0.0, 1.0), mu_w)); // floor
     w.add_wall(Wall::new(Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), mu_w)); // left
     w.add_wall(Wall::new(Vec2::new(width, 0.0), Vec2::new(-1.0, 0.0), mu_w)); // right
-    let _ = height;
     w.params.dt = cfg.run.time_step_safety * w.critical_time_step(0.01);
     Ok(w)
 }
@@ -248,9 +246,8 @@ pub fn run(cfg: &Config, out: &Path, quiet: bool) -> Result<Summary> {
         .map(|i| p.pos[i].y + w.bounding_radius(i))
         .fold(0.0, f64::max);
     let width = cfg.container.width_mm * 1e-3;
-    let solids: f64 = (0..n).map(|i| w.shapes[p.shape[i] as usize].area()).sum();
     // use the mean top of the upper surface layer: the 95th percentile of centroid heights
-    let mut ys: Vec<f64> = p.pos.clone().iter().map(|q| q.y).collect();
+    let mut ys: Vec<f64> = p.pos.iter().map(|q| q.y).collect();
     ys.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let h95 = ys[(0.95 * (n - 1) as f64) as usize];
     let weight: f64 = p.mass.iter().sum::<f64>() * G;
@@ -276,7 +273,6 @@ pub fn run(cfg: &Config, out: &Path, quiet: bool) -> Result<Summary> {
         particle_steps_per_second: n as f64 * w.step_index as f64 / wall,
         seed: cfg.seed,
     };
-    let _ = solids;
     write_atomic(
         &out.join("summary.json"),
         serde_json::to_string_pretty(&s)?.as_bytes(),

@@ -21,19 +21,31 @@ pub struct WorldArc {
 }
 
 impl WorldArc {
-    /// The arcs of `shape` placed at `pos` with orientation given by its cosine and sine.
+    /// The arcs of `shape` placed at `pos` with orientation given by its cosine and sine,
+    /// appended to `out`.
     pub fn place(shape: &Polyarc, pos: Vec2, cos: f64, sin: f64, out: &mut Vec<WorldArc>) {
-        for a in shape.arcs() {
-            let (ss, cs) = a.start.sin_cos();
-            let (se, ce) = a.end.sin_cos();
-            out.push(WorldArc {
+        out.extend(Self::placed(shape, pos, cos, sin));
+    }
+
+    /// The arcs of `shape` placed at `pos` (orientation as cosine and sine), one by one.
+    #[inline]
+    pub fn placed(
+        shape: &Polyarc,
+        pos: Vec2,
+        cos: f64,
+        sin: f64,
+    ) -> impl Iterator<Item = WorldArc> + '_ {
+        shape
+            .arcs()
+            .iter()
+            .zip(shape.end_normals())
+            .map(move |(a, &(s, e))| WorldArc {
                 c: pos + a.centre.rotate_cs(cos, sin),
                 r: a.radius,
-                s: Vec2::new(cs, ss).rotate_cs(cos, sin),
-                e: Vec2::new(ce, se).rotate_cs(cos, sin),
+                s: s.rotate_cs(cos, sin),
+                e: e.rotate_cs(cos, sin),
                 span: a.span(),
-            });
-        }
+            })
     }
 
     /// True if the arc spans the full circle.

@@ -53,7 +53,7 @@ impl Arc {
 }
 
 /// A validated convex polyarc with its mass properties per unit density and thickness.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Polyarc {
     arcs: Vec<Arc>,
     area: f64,
@@ -61,6 +61,8 @@ pub struct Polyarc {
     bounding_radius: f64,
     /// The centroid of the arcs as given, before they were shifted to the centroid.
     original_centroid: Vec2,
+    /// Unit outward normals at each arc's start and end (body frame), derived from the arcs.
+    end_normals: Vec<(Vec2, Vec2)>,
 }
 
 /// Relative tolerance of the closure and tangency checks.
@@ -144,12 +146,17 @@ impl Polyarc {
             })
             .collect();
         let bounding_radius = arcs.iter().map(arc_max_distance).fold(0.0, f64::max);
+        let end_normals = arcs
+            .iter()
+            .map(|a| (Vec2::from_angle(a.start), Vec2::from_angle(a.end)))
+            .collect();
         Ok(Polyarc {
             arcs,
             area,
             polar_moment,
             bounding_radius,
             original_centroid: centroid,
+            end_normals,
         })
     }
 
@@ -182,6 +189,10 @@ impl Polyarc {
     /// Where the centroid was in the frame the arcs were given in.
     pub fn original_centroid(&self) -> Vec2 {
         self.original_centroid
+    }
+    /// Unit outward normals (start, end) of each arc, body frame.
+    pub fn end_normals(&self) -> &[(Vec2, Vec2)] {
+        &self.end_normals
     }
     /// True for the one-arc full circle.
     pub fn is_disc(&self) -> bool {
