@@ -6,7 +6,8 @@
 //! stresses are **compression positive**. Degrees and kPa appear only at the config edge.
 //!
 //! Layers (data flows one way): [`shape`] → [`broad_phase`] → [`narrow_phase`] →
-//! [`contact::law`] → [`boundary`] → [`dynamics`] → [`world::World::step`].
+//! [`contact::law`] → [`boundary`] → [`dynamics`] → [`world::World::step`]; the test
+//! [`protocol`]s drive the world, and [`measure`] reads it.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -16,7 +17,9 @@ pub mod broad_phase;
 pub mod contact;
 pub mod dynamics;
 pub mod math;
+pub mod measure;
 pub mod narrow_phase;
+pub mod protocol;
 pub mod shape;
 pub mod world;
 

@@ -9,9 +9,12 @@ use crate::broad_phase::VerletList;
 use crate::contact::law::{ContactLaw, PairMotion};
 use crate::dynamics::{local_damping_force, particle_time_scale, LocalDamping};
 use crate::math::Vec2;
-use crate::narrow_phase::{disc_disc, polyarc_polyarc, polyarc_wall, ContactGeometry, WorldArc};
+use crate::narrow_phase::{
+    disc_disc, polyarc_polyarc, polyarc_wall, separated_along_centres, ContactGeometry, WorldArc,
+};
 use crate::shape::Polyarc;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// Smallest chunk a parallel stage hands to one thread: below this, splitting costs more than
 /// it saves (thread wake-ups dominate small worlds). Chunking never changes results.
@@ -53,7 +56,7 @@ pub enum SimError {
 }
 
 /// Global parameters of a simulation.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WorldParams {
     /// Gravity (m/s²).
     pub gravity: Vec2,
@@ -69,6 +72,33 @@ pub struct WorldParams {
     pub skin: f64,
     /// Stop with [`SimError::RunawayOverlap`] beyond this depth / half-width.
     pub max_overlap_ratio: f64,
+    /// Local damping acts on the velocity relative to this field (zero = absolute velocities).
+    #[serde(default)]
+    pub damping_frame: VelocityField,
+}
+
+/// An affine velocity field v(x) = v0 + L (x − x0) (m/s): the mean deformation of a specimen,
+/// relative to which local damping acts during shearing. Damping absolute velocities would put a
+/// net body force −α Σ|F| sign(v) on a specimen that moves as a whole (in a biaxial test with a
+/// rising bottom platen, every particle moves up), which the platens then carry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct VelocityField {
+    /// Velocity at `origin` (m/s).
+    pub v0: Vec2,
+    /// Reference point x0 (m).
+    pub origin: Vec2,
+    /// Velocity gradient L = [[∂vx/∂x, ∂vx/∂y], [∂vy/∂x, ∂vy/∂y]] (1/s).
+    pub gradient: [[f64; 2]; 2],
+}
+
+impl VelocityField {
+    /// v(x).
+    #[inline]
+    pub fn at(&self, x: Vec2) -> Vec2 {
+        let d = x - self.origin;
+        let l = &self.gradient;
+        self.v0 + Vec2::new(l[0][0] * d.x + l[0][1] * d.y, l[1][0] * d.x + l[1][1] * d.y)
+    }
 }
 
 impl Default for WorldParams {
@@ -81,6 +111,7 @@ impl Default for WorldParams {
             friction: 0.0,
             skin: 1e-4,
             max_overlap_ratio: 0.5,
+            damping_frame: VelocityField::default(),
         }
     }
 }
@@ -144,6 +175,67 @@ pub struct ContactRecord {
     pub depth: f64,
     /// Coulomb limit reached.
     pub sliding: bool,
+}
+
+/// The continuation state of a [`World`]: particles (struct of arrays, SI), walls, time, and
+/// the tangential-spring histories of the touching pairs. Shapes and the contact law are kept
+/// by the owner as specs. Serialises to plain arrays a Python user can load.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorldState {
+    /// Parameters (time step, gravity, damping, friction, skin).
+    pub params: WorldParams,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step_index: u64,
+    /// Particle state.
+    pub particles: ParticleState,
+    /// Walls (position, normal, velocity, controls, friction).
+    pub walls: Vec<Wall>,
+    /// Touching pairs with a non-zero tangential spring, sorted.
+    pub pairs: Vec<[u32; 2]>,
+    /// Their tangential spring forces (N/m), aligned with `pairs`.
+    pub pair_history: Vec<f64>,
+    /// Non-zero particle–wall tangential springs.
+    pub wall_history: Vec<WallHistory>,
+}
+
+/// Particle arrays of a [`WorldState`] (index = particle id; SI units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ParticleState {
+    /// Shape index.
+    pub shape: Vec<u32>,
+    /// Centroid x (m).
+    pub x: Vec<f64>,
+    /// Centroid y (m).
+    pub y: Vec<f64>,
+    /// Long-axis angle (rad, CCW from +x).
+    pub angle: Vec<f64>,
+    /// Velocity x (m/s).
+    pub vx: Vec<f64>,
+    /// Velocity y (m/s).
+    pub vy: Vec<f64>,
+    /// Angular velocity (rad/s).
+    pub omega: Vec<f64>,
+    /// Mass per unit thickness (kg/m).
+    pub mass: Vec<f64>,
+    /// Moment of inertia per unit thickness (kg·m).
+    pub inertia: Vec<f64>,
+    /// External force x (N/m).
+    pub external_fx: Vec<f64>,
+    /// External force y (N/m).
+    pub external_fy: Vec<f64>,
+}
+
+/// One particle–wall tangential spring of a [`WorldState`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WallHistory {
+    /// Particle id.
+    pub particle: u32,
+    /// Wall index.
+    pub wall: u32,
+    /// Tangential spring force (N/m).
+    pub value: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -220,6 +312,133 @@ impl World {
         self.law.as_ref()
     }
 
+    /// Replace the contact law (e.g. soft contacts during pluviation, the real ones afterwards).
+    /// Tangential histories are kept.
+    pub fn set_law(&mut self, law: Box<dyn ContactLaw>) {
+        self.law = law;
+    }
+
+    /// Everything needed to continue this world bit for bit (shapes and law excepted, which the
+    /// caller stores as specs): see [`WorldState`].
+    pub fn state(&self) -> WorldState {
+        let p = &self.particles;
+        let nw = self.walls.len();
+        let mut pairs = Vec::new();
+        let mut pair_history = Vec::new();
+        for (pr, &h) in self.neighbours.pairs.iter().zip(&self.history) {
+            if h != 0.0 {
+                pairs.push(*pr);
+                pair_history.push(h);
+            }
+        }
+        let wall_history = self
+            .wall_history
+            .iter()
+            .enumerate()
+            .filter(|(_, &h)| h != 0.0)
+            .map(|(k, &h)| WallHistory {
+                particle: (k / nw) as u32,
+                wall: (k % nw) as u32,
+                value: h,
+            })
+            .collect();
+        WorldState {
+            params: self.params.clone(),
+            time: self.time,
+            step_index: self.step_index,
+            particles: ParticleState {
+                shape: p.shape.clone(),
+                x: p.pos.iter().map(|q| q.x).collect(),
+                y: p.pos.iter().map(|q| q.y).collect(),
+                angle: p.angle.clone(),
+                vx: p.vel.iter().map(|q| q.x).collect(),
+                vy: p.vel.iter().map(|q| q.y).collect(),
+                omega: p.omega.clone(),
+                mass: p.mass.clone(),
+                inertia: p.inertia.clone(),
+                external_fx: p.external_force.iter().map(|q| q.x).collect(),
+                external_fy: p.external_force.iter().map(|q| q.y).collect(),
+            },
+            walls: self.walls.clone(),
+            pairs,
+            pair_history,
+            wall_history,
+        }
+    }
+
+    /// Rebuild a world from its shapes, law and a [`WorldState`]; stepping it continues the
+    /// saved run bit for bit (the neighbour list is rebuilt on the first step; only touching
+    /// pairs carry history, and forces are summed in pair order, so the extra or missing
+    /// non-touching candidates change nothing).
+    pub fn from_state(
+        shapes: Vec<Polyarc>,
+        law: Box<dyn ContactLaw>,
+        state: &WorldState,
+    ) -> Result<World, String> {
+        let s = state;
+        let q = &s.particles;
+        let n = q.x.len();
+        for (name, len) in [
+            ("shape", q.shape.len()),
+            ("y", q.y.len()),
+            ("angle", q.angle.len()),
+            ("vx", q.vx.len()),
+            ("vy", q.vy.len()),
+            ("omega", q.omega.len()),
+            ("mass", q.mass.len()),
+            ("inertia", q.inertia.len()),
+            ("external_fx", q.external_fx.len()),
+            ("external_fy", q.external_fy.len()),
+        ] {
+            if len != n {
+                return Err(format!(
+                    "particles.{name} has {len} entries, particles.x has {n}"
+                ));
+            }
+        }
+        if let Some(k) = q.shape.iter().position(|&c| c as usize >= shapes.len()) {
+            return Err(format!(
+                "particle {k} uses shape {} but only {} shapes are defined",
+                q.shape[k],
+                shapes.len()
+            ));
+        }
+        if s.pairs.len() != s.pair_history.len() {
+            return Err("pairs and pair_history differ in length".into());
+        }
+        let mut w = World::new(shapes, law, s.params.clone());
+        for i in 0..n {
+            w.add_particle_with_mass(
+                q.shape[i] as usize,
+                Vec2::new(q.x[i], q.y[i]),
+                q.angle[i],
+                q.mass[i],
+                q.inertia[i],
+            );
+            w.particles.vel[i] = Vec2::new(q.vx[i], q.vy[i]);
+            w.particles.omega[i] = q.omega[i];
+            w.particles.external_force[i] = Vec2::new(q.external_fx[i], q.external_fy[i]);
+        }
+        w.walls = s.walls.clone();
+        w.time = s.time;
+        w.step_index = s.step_index;
+        w.neighbours = VerletList::new(s.params.skin);
+        w.neighbours.pairs = s.pairs.clone();
+        w.history = s.pair_history.clone();
+        let nw = w.walls.len();
+        w.wall_history = vec![0.0; n * nw];
+        for h in &s.wall_history {
+            let (i, j) = (h.particle as usize, h.wall as usize);
+            if i >= n || j >= nw {
+                return Err(format!(
+                    "wall_history names particle {i} / wall {j}, which do not exist"
+                ));
+            }
+            w.wall_history[i * nw + j] = h.value;
+        }
+        Ok(w)
+    }
+
     /// Add a particle of shape `shape` with density ρ (kg/m³): m = ρA, I = ρJ. Returns its id.
     pub fn add_particle(&mut self, shape: usize, pos: Vec2, angle: f64, density: f64) -> usize {
         let s = &self.shapes[shape];
@@ -257,6 +476,7 @@ impl World {
 
     /// Add a wall; returns its index.
     pub fn add_wall(&mut self, wall: Wall) -> usize {
+        self.wall_history.clear(); // indexed particle × wall: the layout changes
         self.walls.push(wall);
         self.walls.len() - 1
     }
@@ -419,7 +639,11 @@ impl World {
                 !disc_fast,
             )
         } else {
-            polyarc_polyarc(self.arcs_of(a), self.arcs_of(b))
+            let (arcs_a, arcs_b) = (self.arcs_of(a), self.arcs_of(b));
+            if separated_along_centres(arcs_a, p.pos[a], arcs_b, p.pos[b]) {
+                return (ContactRecord::default(), 0.0, 0.0);
+            }
+            polyarc_polyarc(arcs_a, arcs_b)
         };
         let Some(g) = geom else {
             return (ContactRecord::default(), 0.0, 0.0);
@@ -593,6 +817,7 @@ impl World {
         let dt = self.params.dt;
         let alpha = self.params.local_damping;
         let mode = self.params.damping_mode;
+        let frame = self.params.damping_frame;
         let p = &mut self.particles;
         let (force, torque, mass, inertia, contacts) =
             (&p.force, &p.torque, &p.mass, &p.inertia, &p.contacts);
@@ -611,8 +836,9 @@ impl World {
                 let mut f = force[i];
                 let mut m = torque[i];
                 if damp {
-                    f.x += local_damping_force(alpha, f.x, v.x);
-                    f.y += local_damping_force(alpha, f.y, v.y);
+                    let u = *v - frame.at(*x);
+                    f.x += local_damping_force(alpha, f.x, u.x);
+                    f.y += local_damping_force(alpha, f.y, u.y);
                     m += local_damping_force(alpha, m, *w);
                 }
                 *v += f * (dt / mass[i]);

@@ -4,7 +4,8 @@
 //! OVAL10K: 10 000 ovals of the paper's mix, overlap-area law, friction 30°/10°, gravity, in a
 //! 0.12 m wide box, deposited by the demo's shelf placement (seeded) — see the README for how
 //! far that is from a settled pack.
-use crate::config::Config;
+use crate::files::SavedWorld;
+use std::path::Path;
 use anyhow::{bail, Context, Result};
 use arcdem_core::boundary::Wall;
 use arcdem_core::contact::law::{LawSpec, LinearSpringDashpot};
@@ -79,22 +80,26 @@ pub fn disc10k() -> Result<World> {
     Ok(w)
 }
 
-pub fn oval10k() -> Result<World> {
-    let mut cfg = Config::parse(crate::config::DEFAULT_CONFIG, "embedded default")?;
-    cfg.particles.count = 10_000;
-    cfg.container.width_mm = 120.0;
-    cfg.seed = 10_000;
-    crate::demo::build_world(&cfg)
+/// OVAL10K from a saved dense pack (a specimen.json or pack.json of about 10 000 ovals).
+pub fn oval10k(from: Option<&Path>) -> Result<World> {
+    let Some(path) = from else {
+        bail!("--workload oval10k needs a dense oval pack: pass --from RUN/specimen.json (made by `arcdem specimen --preset paper`)");
+    };
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let head: serde_json::Value = serde_json::from_str(&text)?;
+    let format = head["format"].as_str().unwrap_or("").to_string();
+    let saved: SavedWorld<serde_json::Value> = SavedWorld::load(path, &format)?;
+    saved.world()
 }
 
-pub fn run(workload: &str, threads: usize, steps: u64, warmup: u64) -> Result<BenchResult> {
+pub fn run(workload: &str, from: Option<&Path>, threads: usize, steps: u64, warmup: u64) -> Result<BenchResult> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
     pool.install(|| {
         let mut w = match workload {
             "disc10k" => disc10k()?,
-            "oval10k" => oval10k()?,
+            "oval10k" => oval10k(from)?,
             other => bail!("--workload {other}: unknown (known: disc10k, oval10k)"),
         };
         for _ in 0..warmup {

@@ -5,8 +5,19 @@ use anyhow::{bail, Context, Result};
 use arcdem_core::contact::law::LawSpec;
 use serde::{Deserialize, Serialize};
 
-/// The embedded default configuration (the settling demo).
+/// The embedded default configuration: a small biaxial test that runs in minutes.
 pub const DEFAULT_CONFIG: &str = include_str!("../configs/default.toml");
+/// The paper's full size (Tong et al. 2013): 30 000-particle master pack, 240 × 120 mm.
+pub const PAPER_CONFIG: &str = include_str!("../configs/paper.toml");
+
+/// The named presets (`arcdem config NAME`, `arcdem run --preset NAME`).
+pub fn preset(name: &str) -> Result<&'static str> {
+    match name {
+        "default" => Ok(DEFAULT_CONFIG),
+        "paper" => Ok(PAPER_CONFIG),
+        other => bail!("unknown preset '{other}' (known: default, paper)"),
+    }
+}
 
 /// Current config format version.
 pub const VERSION: u32 = 1;
@@ -15,24 +26,27 @@ pub const VERSION: u32 = 1;
 #[serde(deny_unknown_fields)]
 pub struct Config {
     pub version: u32,
-    /// Seed of every random choice (positions, orientations, sizes).
+    /// Seed of every random choice (mix order, positions, orientations).
     pub seed: u64,
     pub particles: ParticlesConfig,
     pub contact: ContactConfig,
     pub container: ContainerConfig,
+    pub pack: PackConfig,
+    pub specimen: SpecimenConfig,
+    pub test: TestConfig,
     pub run: RunConfig,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesConfig {
-    /// Number of particles.
+    /// Number of particles of the master pack.
     pub count: usize,
     /// Major axes (full lengths) of the size classes (mm).
     pub major_axes_mm: Vec<f64>,
     /// Number ratio of the size classes.
     pub number_ratio: Vec<f64>,
-    /// Minor/major axis ratio, 0 < r < 1 (1:2 = 0.5).
+    /// Minor/major axis ratio, 0 < r ≤ 1 (1:2 = 0.5; 1 = discs).
     pub aspect_ratio: f64,
     /// Density (kg/m³).
     pub density_kg_m3: f64,
@@ -52,8 +66,85 @@ pub struct ContactConfig {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContainerConfig {
-    /// Inside width of the box (mm).
+    /// Inside width of the pluviation container (mm).
     pub width_mm: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackConfig {
+    /// Reuse this saved master pack (path to a pack.json) instead of pluviating; "" = make one.
+    pub file: String,
+    /// Drop height H_f (mm): particles land at √(2 g H_f).
+    pub drop_height_mm: f64,
+    /// Height of one curtain of falling particles (mm).
+    pub curtain_height_mm: f64,
+    /// Solid fraction of a curtain (the deposition intensity is ≈ this × √(2 g H_f)).
+    pub curtain_solid_fraction: f64,
+    /// Spread of the initial orientations (degrees; 180 = uniform).
+    pub orientation_spread_deg: f64,
+    /// Contact stiffness during pluviation as a fraction of the test's (larger time step).
+    pub stiffness_scale: f64,
+    /// Viscous normal damping ratio ζ of the contacts during pluviation.
+    pub damping_ratio: f64,
+    /// Local damping α once all particles are in.
+    pub settle_local_damping: f64,
+    /// Settled when KE per particle < ratio × m̄ g d̄ …
+    pub settle_kinetic_ratio: f64,
+    /// … and the unbalanced-force ratio is below this.
+    pub settle_unbalanced_ratio: f64,
+    /// Simulated time limit of the pluviation (s).
+    pub max_time_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenConfig {
+    /// Reuse this saved consolidated specimen (path to a specimen.json); "" = make one.
+    pub file: String,
+    /// Tilting angle δ (degrees, counter-clockwise): bedding plane vs the σ1 plane.
+    pub tilt_angle_deg: f64,
+    /// Trimmed width W0 (mm).
+    pub width_mm: f64,
+    /// Trimmed height H0 (mm).
+    pub height_mm: f64,
+    /// Keep the trimmed region this far from the container walls, floor and free surface (mm).
+    pub margin_mm: f64,
+    /// Target void ratio after consolidation.
+    pub target_void_ratio: f64,
+    /// Accepted deviation from the target void ratio.
+    pub void_ratio_tolerance: f64,
+    /// Interparticle friction during compaction (degrees); restored afterwards.
+    pub compaction_friction_deg: f64,
+    /// Equilibrium: every wall within this relative error of σ3 …
+    pub stress_tolerance: f64,
+    /// … the unbalanced-force ratio below this …
+    pub unbalanced_ratio: f64,
+    /// … and the mean particle speed below this (mm/s).
+    pub max_mean_speed_mm_s: f64,
+    /// Wall speed limit of the consolidation servo (mm/s).
+    pub max_wall_speed_mm_s: f64,
+    /// Simulated time limit of the consolidation (s).
+    pub max_time_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestConfig {
+    /// `rigid_a` (laterals move up with the bottom platen) or `rigid_b` (laterals free vertically).
+    pub boundary: String,
+    /// Confining pressure σ3 (kPa), also the consolidation pressure.
+    pub confining_pressure_kpa: f64,
+    /// Stop shearing at this axial strain.
+    pub max_axial_strain: f64,
+    /// Target inertial number I = ε̇ d̄ / √(σ3/ρ) that sets the loading rate …
+    pub inertial_number: f64,
+    /// … unless this axial strain rate (1/s) is > 0.
+    pub axial_strain_rate: f64,
+    /// Servo relaxation factor α of the lateral walls.
+    pub servo_relaxation: f64,
+    /// Record every this much axial strain.
+    pub record_strain: f64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -61,16 +152,10 @@ pub struct ContainerConfig {
 pub struct RunConfig {
     /// Time step as a fraction β of the critical time step.
     pub time_step_safety: f64,
-    /// Local damping α once a particle touches something (free fall stays undamped).
+    /// Local damping α during consolidation and shearing.
     pub local_damping: f64,
-    /// Simulated time limit (s).
-    pub max_time_s: f64,
-    /// Settled when kinetic energy per particle < this × m̄ g d̄ …
-    pub settle_kinetic_ratio: f64,
-    /// … and the unbalanced-force ratio is below this.
-    pub settle_unbalanced_ratio: f64,
-    /// Record every this many steps.
-    pub record_every: u64,
+    /// Write a checkpoint every this many seconds of wall time.
+    pub checkpoint_interval_s: f64,
 }
 
 impl Config {
@@ -156,30 +241,125 @@ impl Config {
                 p.aspect_ratio
             );
         }
-        if !(p.density_kg_m3.is_finite() && p.density_kg_m3 > 0.0) {
-            bail!(
-                "particles.density_kg_m3 must be > 0, got {}",
-                p.density_kg_m3
-            );
-        }
+        positive("particles.density_kg_m3", p.density_kg_m3)?;
         self.contact
             .law
             .build()
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+            .map_err(|e| anyhow::anyhow!("contact.law: {e}"))?;
         for (k, v) in [
             ("contact.friction_deg", self.contact.friction_deg),
             ("contact.wall_friction_deg", self.contact.wall_friction_deg),
+            (
+                "specimen.compaction_friction_deg",
+                self.specimen.compaction_friction_deg,
+            ),
         ] {
             if !(0.0..90.0).contains(&v) {
                 bail!("{k} must lie in [0, 90) degrees, got {v}");
             }
         }
         let amax = p.major_axes_mm.iter().copied().fold(0.0, f64::max);
-        if !(self.container.width_mm > 2.0 * amax) {
+        if !(self.container.width_mm > 4.0 * amax) {
             bail!(
-                "container.width_mm must exceed two major axes ({} mm), got {}",
-                2.0 * amax,
+                "container.width_mm must exceed four major axes ({} mm), got {}",
+                4.0 * amax,
                 self.container.width_mm
+            );
+        }
+        let k = &self.pack;
+        non_negative("pack.drop_height_mm", k.drop_height_mm)?;
+        if !(k.curtain_height_mm >= amax) {
+            bail!(
+                "pack.curtain_height_mm must be at least the largest major axis ({amax} mm), got {}",
+                k.curtain_height_mm
+            );
+        }
+        if !(k.curtain_solid_fraction > 0.0 && k.curtain_solid_fraction <= 0.6) {
+            bail!(
+                "pack.curtain_solid_fraction must lie in (0, 0.6], got {}",
+                k.curtain_solid_fraction
+            );
+        }
+        if !(k.orientation_spread_deg >= 0.0 && k.orientation_spread_deg <= 180.0) {
+            bail!(
+                "pack.orientation_spread_deg must lie in [0, 180], got {}",
+                k.orientation_spread_deg
+            );
+        }
+        if !(k.stiffness_scale > 0.0 && k.stiffness_scale <= 1.0) {
+            bail!(
+                "pack.stiffness_scale must lie in (0, 1], got {}",
+                k.stiffness_scale
+            );
+        }
+        non_negative("pack.damping_ratio", k.damping_ratio)?;
+        fraction("pack.settle_local_damping", k.settle_local_damping)?;
+        positive("pack.settle_kinetic_ratio", k.settle_kinetic_ratio)?;
+        positive("pack.settle_unbalanced_ratio", k.settle_unbalanced_ratio)?;
+        positive("pack.max_time_s", k.max_time_s)?;
+        let s = &self.specimen;
+        if !(-180.0..=180.0).contains(&s.tilt_angle_deg) {
+            bail!(
+                "specimen.tilt_angle_deg must lie in [-180, 180], got {}",
+                s.tilt_angle_deg
+            );
+        }
+        for (name, v) in [
+            ("specimen.width_mm", s.width_mm),
+            ("specimen.height_mm", s.height_mm),
+        ] {
+            if !(v > 4.0 * amax) {
+                bail!(
+                    "{name} must exceed four major axes ({} mm), got {v}",
+                    4.0 * amax
+                );
+            }
+        }
+        non_negative("specimen.margin_mm", s.margin_mm)?;
+        positive("specimen.target_void_ratio", s.target_void_ratio)?;
+        if !(s.target_void_ratio > 0.1) {
+            bail!(
+                "specimen.target_void_ratio {} is below what a packing of convex grains can reach (about 0.1 even for wide size ranges)",
+                s.target_void_ratio
+            );
+        }
+        positive("specimen.void_ratio_tolerance", s.void_ratio_tolerance)?;
+        positive("specimen.stress_tolerance", s.stress_tolerance)?;
+        positive("specimen.unbalanced_ratio", s.unbalanced_ratio)?;
+        positive("specimen.max_mean_speed_mm_s", s.max_mean_speed_mm_s)?;
+        positive("specimen.max_wall_speed_mm_s", s.max_wall_speed_mm_s)?;
+        positive("specimen.max_time_s", s.max_time_s)?;
+        let t = &self.test;
+        if !matches!(t.boundary.as_str(), "rigid_a" | "rigid_b") {
+            if t.boundary == "flexible" {
+                bail!("test.boundary = \"flexible\" (the membrane) is not implemented yet; use rigid_a or rigid_b");
+            }
+            bail!(
+                "test.boundary must be \"rigid_a\" or \"rigid_b\", got \"{}\"",
+                t.boundary
+            );
+        }
+        positive("test.confining_pressure_kpa", t.confining_pressure_kpa)?;
+        if !(t.max_axial_strain > 0.0 && t.max_axial_strain < 0.5) {
+            bail!(
+                "test.max_axial_strain must lie in (0, 0.5), got {}",
+                t.max_axial_strain
+            );
+        }
+        non_negative("test.axial_strain_rate", t.axial_strain_rate)?;
+        if t.axial_strain_rate == 0.0 {
+            positive("test.inertial_number", t.inertial_number)?;
+        }
+        if !(t.servo_relaxation > 0.0 && t.servo_relaxation <= 1.0) {
+            bail!(
+                "test.servo_relaxation must lie in (0, 1], got {}",
+                t.servo_relaxation
+            );
+        }
+        if !(t.record_strain > 0.0 && t.record_strain < t.max_axial_strain) {
+            bail!(
+                "test.record_strain must lie in (0, test.max_axial_strain), got {}",
+                t.record_strain
             );
         }
         let r = &self.run;
@@ -189,18 +369,29 @@ impl Config {
                 r.time_step_safety
             );
         }
-        if !(0.0..1.0).contains(&r.local_damping) {
-            bail!(
-                "run.local_damping must lie in [0, 1), got {}",
-                r.local_damping
-            );
-        }
-        if !(r.max_time_s > 0.0) {
-            bail!("run.max_time_s must be > 0, got {}", r.max_time_s);
-        }
-        if r.record_every == 0 {
-            bail!("run.record_every must be ≥ 1");
-        }
+        fraction("run.local_damping", r.local_damping)?;
+        positive("run.checkpoint_interval_s", r.checkpoint_interval_s)?;
         Ok(())
     }
+}
+
+fn positive(key: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v > 0.0) {
+        bail!("{key} must be a number > 0, got {v}");
+    }
+    Ok(())
+}
+
+fn non_negative(key: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v >= 0.0) {
+        bail!("{key} must be a number ≥ 0, got {v}");
+    }
+    Ok(())
+}
+
+fn fraction(key: &str, v: f64) -> Result<()> {
+    if !(0.0..1.0).contains(&v) {
+        bail!("{key} must lie in [0, 1), got {v}");
+    }
+    Ok(())
 }

@@ -2,8 +2,10 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0.0)` also rejects NaN
 mod bench;
 mod config;
-mod demo;
+mod files;
 mod output;
+mod pipeline;
+mod plots;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -20,25 +22,47 @@ struct Cli {
     command: Command,
 }
 
+/// Where a job's config comes from and where it writes.
+#[derive(clap::Args)]
+struct JobArgs {
+    /// TOML config file; omit for the embedded default (`arcdem config default`).
+    config: Option<PathBuf>,
+    /// Use a named preset instead of a file: `default` or `paper`.
+    #[arg(long, conflicts_with = "config")]
+    preset: Option<String>,
+    /// Output folder (the run folder).
+    #[arg(long, default_value = "runs/latest")]
+    out: PathBuf,
+    /// Override a config value, e.g. --set specimen.tilt_angle_deg=30 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Write a checkpoint and stop once the simulation reaches this step (for testing resume).
+    #[arg(long, hide = true)]
+    stop_at_step: Option<u64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Run the main job on CONFIG (default: the embedded settling demo).
-    Run {
-        /// TOML config file; omit for the embedded default (`arcdem config default`).
-        config: Option<PathBuf>,
-        /// Output folder.
-        #[arg(long, default_value = "runs/latest")]
-        out: PathBuf,
-        /// Override a config value, e.g. --set particles.count=500 (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
+    /// The whole biaxial test: master pack → specimen → consolidation → shearing → outputs.
+    Run(JobArgs),
+    /// Only the master pack (pluviation): pack.json, pack.png, pack_rose.png.
+    Pack(JobArgs),
+    /// Master pack, tilt and trim, consolidation: specimen.json, pictures and fabric report.
+    Specimen(JobArgs),
+    /// Continue an interrupted run folder from its last checkpoint.
+    Resume {
+        /// The run folder.
+        dir: PathBuf,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
     },
-    /// Print a configuration.
+    /// Print a configuration preset: `default` or `paper`.
     Config {
-        /// Which one: `default`.
+        /// Which one.
         which: String,
     },
     /// Measure speed on a standard workload.
@@ -46,6 +70,9 @@ enum Command {
         /// disc10k or oval10k.
         #[arg(long, default_value = "disc10k")]
         workload: String,
+        /// For oval10k: the dense pack to run (a specimen.json or pack.json).
+        #[arg(long)]
+        from: Option<PathBuf>,
         /// Worker threads.
         #[arg(long, default_value_t = 1)]
         threads: usize,
@@ -62,62 +89,107 @@ enum Command {
 }
 
 fn main() {
-    if let Err(e) = real_main() {
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+    match real_main() {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(1);
+        }
     }
 }
 
-fn real_main() -> Result<()> {
-    match Cli::parse().command {
-        Command::Run {
-            config,
-            out,
-            sets,
-            quiet,
-        } => {
-            let (text, origin) = match &config {
-                Some(p) => (
-                    std::fs::read_to_string(p)
-                        .with_context(|| format!("reading {}", p.display()))?,
-                    p.display().to_string(),
-                ),
-                None => (
-                    config::DEFAULT_CONFIG.to_string(),
-                    "embedded default config".to_string(),
-                ),
-            };
-            let cfg = config::Config::with_overrides(&text, &origin, &sets)?;
-            let s = demo::run(&cfg, &out, quiet)?;
+fn load_config(job: &JobArgs) -> Result<config::Config> {
+    let (text, origin) = match (&job.config, &job.preset) {
+        (Some(p), _) => (
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+            p.display().to_string(),
+        ),
+        (None, Some(name)) => (config::preset(name)?.to_string(), format!("preset '{name}'")),
+        (None, None) => (
+            config::DEFAULT_CONFIG.to_string(),
+            "embedded default config".to_string(),
+        ),
+    };
+    config::Config::with_overrides(&text, &origin, &job.sets)
+}
+
+fn report(outcome: pipeline::Outcome, out: &std::path::Path) -> Result<i32> {
+    match outcome {
+        pipeline::Outcome::Pack(p) => {
             println!(
-                "{} particles, {} after {:.3} s simulated ({} steps, {:.1} s wall, {:.2e} particle-steps/s); Z = {:.2}, void ratio ≈ {:.3}; outputs in {}",
-                s.particles,
-                if s.settled { "settled" } else { "NOT settled (run.max_time_s reached)" },
-                s.simulated_time_s,
-                s.steps,
-                s.wall_time_s,
-                s.particle_steps_per_second,
-                s.coordination_number,
-                s.void_ratio,
+                "master pack: {} particles, free surface {:.1} mm, void ratio {:.3}, Z = {:.2}, fabric Δ = {:.3} at {:.1}°, {:.0} s; outputs in {}",
+                p.particles, p.free_surface_mm, p.void_ratio, p.coordination_number, p.fabric_magnitude, p.fabric_direction_deg, p.wall_time_s, out.display()
+            );
+        }
+        pipeline::Outcome::Specimen(s) => {
+            println!(
+                "specimen δ = {}°: {} particles, {:.1} × {:.1} mm, void ratio {:.4} (target {}{}), Z = {:.2}, fabric Δ = {:.3} at {:.1}°, {:.0} s; outputs in {}",
+                s.tilt_angle_deg, s.particles, s.width_mm, s.height_mm, s.void_ratio, s.target_void_ratio,
+                if s.void_ratio_within_tolerance { ", within tolerance" } else { ", OUTSIDE tolerance" },
+                s.coordination_number, s.fabric_magnitude, s.fabric_direction_deg, s.wall_time_s, out.display()
+            );
+        }
+        pipeline::Outcome::Run(v) => {
+            println!(
+                "{} particles, {} δ = {}°: peak σ1/σ3 = {:.3} at ε1 = {:.2} %, φp = {:.2}°, e0 = {:.4}, {}; {:.0} s; outputs in {}",
+                v["particles"], v["boundary"].as_str().unwrap_or(""), v["tilt_angle_deg"],
+                v["peak_stress_ratio_wall"].as_f64().unwrap_or(f64::NAN),
+                100.0 * v["axial_strain_at_peak_wall"].as_f64().unwrap_or(f64::NAN),
+                v["peak_friction_angle_wall_deg"].as_f64().unwrap_or(f64::NAN),
+                v["initial_void_ratio"].as_f64().unwrap_or(f64::NAN),
+                v["quasi_static_note"].as_str().unwrap_or(""),
+                v["wall_time_s"].as_f64().unwrap_or(0.0),
                 out.display()
             );
-            Ok(())
         }
-        Command::Config { which } => match which.as_str() {
-            "default" => {
-                print!("{}", config::DEFAULT_CONFIG);
-                Ok(())
-            }
-            other => anyhow::bail!("unknown config '{other}' (known: default)"),
-        },
+        pipeline::Outcome::Stopped(step) => {
+            println!(
+                "stopped at step {step} as asked; checkpoint written: arcdem resume {}",
+                out.display()
+            );
+            return Ok(3);
+        }
+    }
+    Ok(0)
+}
+
+fn real_main() -> Result<i32> {
+    let job = |args: JobArgs, goal: pipeline::Goal| -> Result<i32> {
+        let cfg = load_config(&args)?;
+        let mut p = pipeline::Pipeline::new(cfg, &args.out, args.quiet, args.stop_at_step)?;
+        let outcome = p.execute(goal, false)?;
+        report(outcome, &args.out)
+    };
+    match Cli::parse().command {
+        Command::Run(args) => job(args, pipeline::Goal::Run),
+        Command::Pack(args) => job(args, pipeline::Goal::Pack),
+        Command::Specimen(args) => job(args, pipeline::Goal::Specimen),
+        Command::Resume { dir, quiet } => {
+            let text = std::fs::read_to_string(dir.join("config.toml"))
+                .with_context(|| format!("{} is not a run folder (no config.toml)", dir.display()))?;
+            let cfg = config::Config::parse(&text, &dir.join("config.toml").display().to_string())?;
+            let goal: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(dir.join("job.json"))
+                    .with_context(|| format!("{} is not a run folder (no job.json)", dir.display()))?,
+            )?;
+            let goal: pipeline::Goal = serde_json::from_value(goal["goal"].clone())?;
+            let mut p = pipeline::Pipeline::new(cfg, &dir, quiet, None)?;
+            let outcome = p.execute(goal, true)?;
+            report(outcome, &dir)
+        }
+        Command::Config { which } => {
+            print!("{}", config::preset(&which)?);
+            Ok(0)
+        }
         Command::Bench {
             workload,
+            from,
             threads,
             steps,
             warmup,
             json,
         } => {
-            let r = bench::run(&workload, threads, steps, warmup)?;
+            let r = bench::run(&workload, from.as_deref(), threads, steps, warmup)?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
             } else {
@@ -126,7 +198,7 @@ fn real_main() -> Result<()> {
                     r.workload, r.particles, r.threads, r.particle_steps_per_second, r.contacts_per_particle, r.neighbour_rebuilds
                 );
             }
-            Ok(())
+            Ok(0)
         }
     }
 }

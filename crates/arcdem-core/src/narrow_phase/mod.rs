@@ -20,7 +20,7 @@ mod region;
 
 pub use polyarc_polyarc::{disc_disc, polyarc_polyarc};
 pub use polyarc_wall::polyarc_wall;
-pub use region::WorldArc;
+pub use region::{separated_along_centres, support, WorldArc};
 
 use crate::math::Vec2;
 

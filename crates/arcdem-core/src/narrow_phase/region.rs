@@ -4,6 +4,29 @@ use crate::math::{theta_minus_sin, Vec2};
 use crate::shape::Polyarc;
 use std::f64::consts::TAU;
 
+/// Support function h(u) = max over the body of x·u of a convex G1 polyarc given by its world
+/// arcs: the support point lies on the arc whose normal range contains u.
+#[inline]
+pub fn support(arcs: &[WorldArc], u: Vec2) -> f64 {
+    arcs.iter()
+        .filter(|a| a.contains(u))
+        .map(|a| a.circle_support(u))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// True when the bodies are strictly apart along the direction from `ca` to `cb` (a cheap
+/// separating-axis test before the exact overlap region).
+#[inline]
+pub fn separated_along_centres(a: &[WorldArc], ca: Vec2, b: &[WorldArc], cb: Vec2) -> bool {
+    let d = cb - ca;
+    let n = d.norm();
+    if n == 0.0 {
+        return false;
+    }
+    let u = d / n;
+    support(a, u) + support(b, -u) < 0.0
+}
+
 /// One arc of a particle in world coordinates, with its normal range as two unit vectors so
 /// that range tests need only cross products.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -64,6 +87,12 @@ impl WorldArc {
         } else {
             !(self.e.cross(d) > 0.0 && d.cross(self.s) > 0.0)
         }
+    }
+
+    /// Support value c·u + r of the arc's circle along unit `u` (meaningful when `contains(u)`).
+    #[inline]
+    pub fn circle_support(&self, u: Vec2) -> f64 {
+        self.c.dot(u) + self.r
     }
 
     /// Position of unit direction `u` along the arc: the angle from the start normal, in

@@ -155,6 +155,32 @@ impl Default for LawSpec {
 }
 
 impl LawSpec {
+    /// The same law with every stiffness multiplied by `stiffness_scale` and, if given, the
+    /// viscous damping ratio ζ replaced (for the linear law: γ_n set to 2ζ√(k_n/m*) is not
+    /// possible without a mass, so its damping is kept).
+    pub fn scaled(&self, stiffness_scale: f64, damping_ratio: Option<f64>) -> LawSpec {
+        let mut l = self.clone();
+        match &mut l {
+            LawSpec::OverlapArea(o) => {
+                o.area_stiffness *= stiffness_scale;
+                if let Some(z) = damping_ratio {
+                    o.damping_ratio = z;
+                }
+            }
+            LawSpec::EquivalentDepth(e) => {
+                e.normal_stiffness *= stiffness_scale;
+                if let Some(z) = damping_ratio {
+                    e.damping_ratio = z;
+                }
+            }
+            LawSpec::Linear(k) => {
+                k.normal_stiffness *= stiffness_scale;
+                k.tangential_stiffness *= stiffness_scale;
+            }
+        }
+        l
+    }
+
     /// The registry: one arm per law.
     pub fn build(&self) -> Result<Box<dyn ContactLaw>, String> {
         match self {

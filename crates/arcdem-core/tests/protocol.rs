@@ -1,0 +1,314 @@
+//! The test protocols on small specimens: pluviation bedding, tilt and trim, consolidation to
+//! σ3, biaxial shearing (servo, force balance, Rigid A vs B, φp), and exact save/resume.
+use arcdem_core::boundary::AxisControl;
+use arcdem_core::contact::law::LawSpec;
+use arcdem_core::dynamics::LocalDamping;
+use arcdem_core::measure::{friction_angle, orientation_fabric, WallStresses, BOTTOM, LEFT, RIGHT, TOP};
+use arcdem_core::protocol::specimen::{self, Rect};
+use arcdem_core::protocol::*;
+use arcdem_core::world::WorldState;
+use arcdem_core::{Vec2, World, WorldParams};
+use std::sync::OnceLock;
+
+/// Two sizes of 1:2 ovals (major axes 4 and 3 mm), steel: big enough for a large time step.
+fn mix() -> ParticleMix {
+    ParticleMix::ovals(&[4e-3, 3e-3], 0.5, &[1.0, 1.0], 7800.0)
+}
+
+const WIDTH: f64 = 0.045;
+
+/// One pluviated pack shared by the tests of this file.
+fn pack() -> &'static World {
+    static PACK: OnceLock<World> = OnceLock::new();
+    PACK.get_or_init(|| {
+        let m = mix();
+        let params = PluviationParams {
+            count: 500,
+            container_width: WIDTH,
+            drop_height: 0.02,
+            curtain_height: 0.02,
+            curtain_solid_fraction: 0.3,
+            orientation_spread: std::f64::consts::PI,
+            friction: 30f64.to_radians().tan(),
+            wall_friction: 10f64.to_radians().tan(),
+            rain_damping: 0.0,
+            settle_damping: 0.7,
+            settle_kinetic_ratio: 1e-6,
+            settle_unbalanced_ratio: 1e-3,
+            max_time: 3.0,
+            check_every: 100,
+            seed: 7,
+        };
+        let law = LawSpec::default().scaled(0.01, Some(0.3));
+        let (mut pl, mut w) = Pluviation::start(params, &m, m.shapes().unwrap(), &law, 0.25).unwrap();
+        while pl.phase != PluviationPhase::Done {
+            pl.advance(&mut w, m.density, 10_000).unwrap();
+        }
+        assert!(pl.settled, "the test pack did not settle");
+        w
+    })
+}
+
+fn test_params(pack: &World) -> WorldParams {
+    WorldParams {
+        gravity: Vec2::ZERO,
+        dt: 1.0,
+        local_damping: 0.7,
+        damping_mode: LocalDamping::All,
+        friction: 30f64.to_radians().tan(),
+        skin: pack.params.skin,
+        max_overlap_ratio: 0.5,
+        damping_frame: Default::default(),
+    }
+}
+
+fn trimmed(tilt: f64, size: f64) -> World {
+    let p = pack();
+    let region = specimen::usable_region(p, WIDTH, 0.004);
+    let law = LawSpec::default();
+    let mut w = specimen::tilt_and_trim(
+        p,
+        &region,
+        tilt,
+        size,
+        size,
+        law.build().unwrap(),
+        test_params(p),
+        10f64.to_radians().tan(),
+    )
+    .unwrap();
+    let mut probe = World::new(w.shapes.clone(), law.build().unwrap(), w.params.clone());
+    probe.add_particle(1, Vec2::ZERO, 0.0, 7800.0);
+    w.params.dt = 0.25 * probe.critical_time_step(0.01);
+    w
+}
+
+/// One consolidated specimen (δ = 0, 100 kPa) shared by the shearing tests.
+fn consolidated() -> &'static (World, Consolidation) {
+    static SPEC: OnceLock<(World, Consolidation)> = OnceLock::new();
+    SPEC.get_or_init(|| {
+        let mut w = trimmed(0.0, 0.03);
+        let params = ConsolidationParams {
+            pressure: 1e5,
+            target_void_ratio: 0.21,
+            void_ratio_tolerance: 0.03,
+            compaction_friction: 0.0,
+            friction: 30f64.to_radians().tan(),
+            wall_friction: 10f64.to_radians().tan(),
+            stress_tolerance: 0.005,
+            unbalanced_ratio: 1e-3,
+            max_mean_speed: 1e-3,
+            max_wall_speed: 0.05,
+            relaxation: 0.5,
+            local_damping: 0.7,
+            max_time: 1.0,
+            check_every: 100,
+        };
+        let mut c = Consolidation::start(params, &mut w);
+        while c.phase != ConsolidationPhase::Done {
+            c.advance(&mut w, 10_000).unwrap();
+        }
+        (w, c)
+    })
+}
+
+#[test]
+fn pluviated_pack_has_a_horizontal_bedding_plane() {
+    let p = pack();
+    let all: Vec<usize> = (0..p.particles.len()).collect();
+    let f = orientation_fabric(p, &all);
+    // random initial orientations (Δ ≈ 1/√N ≈ 0.04) end preferentially horizontal
+    assert!(f.magnitude > 0.15, "fabric magnitude {}", f.magnitude);
+    assert!(f.direction.to_degrees().abs() < 10.0, "mean direction {}°", f.direction.to_degrees());
+    // at rest on the floor: the floor carries the weight
+    let weight: f64 = p.particles.mass.iter().sum::<f64>() * 9.81;
+    let floor = p.walls[0].normal_force() + p.walls[1].force.y.abs() + p.walls[2].force.y.abs();
+    assert!((floor - weight).abs() < 0.02 * weight, "walls carry {floor}, weight {weight}");
+}
+
+/// A synthetic anisotropic "pack" (lattice, orientations around 0° ± 25°) for the geometry of
+/// tilt and trim, with enough particles that the fabric direction is sharp.
+fn lattice_pack() -> World {
+    let m = mix();
+    let mut w = World::new(m.shapes().unwrap(), LawSpec::default().build().unwrap(), WorldParams::default());
+    let mut k = 0u64;
+    for iy in 0..100 {
+        for ix in 0..60 {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let u = (k >> 11) as f64 / (1u64 << 53) as f64;
+            let th = (u - 0.5) * 50f64.to_radians();
+            w.add_particle(ix % 2, Vec2::new(0.0025 + 0.005 * ix as f64, 0.0025 + 0.005 * iy as f64), th, 7800.0);
+        }
+    }
+    w
+}
+
+#[test]
+fn tilting_turns_the_bedding_plane_by_delta() {
+    let p = lattice_pack();
+    let region = Rect { x0: 0.0, y0: 0.0, x1: 0.3, y1: 0.5 };
+    for delta in [0.0f64, 30.0, 45.0, 60.0, 90.0] {
+        let d = delta.to_radians();
+        let w = specimen::tilt_and_trim(
+            &p,
+            &region,
+            d,
+            0.12,
+            0.24,
+            LawSpec::default().build().unwrap(),
+            WorldParams::default(),
+            0.1,
+        )
+        .unwrap();
+        let all: Vec<usize> = (0..w.particles.len()).collect();
+        let f = orientation_fabric(&w, &all);
+        let err = (f.direction - d + std::f64::consts::FRAC_PI_2).rem_euclid(std::f64::consts::PI)
+            - std::f64::consts::FRAC_PI_2;
+        assert!(err.to_degrees().abs() < 2.0, "δ = {delta}°: fabric at {}°", f.direction.to_degrees());
+        assert!(w.particles.len() > 1000);
+        // the walls enclose every particle and touch none (placed at the outer extents)
+        for i in 0..w.particles.len() {
+            for wall in &w.walls {
+                let s = &w.shapes[w.particles.shape[i] as usize];
+                let reach = s.support((-wall.normal).angle() - w.particles.angle[i]);
+                assert!(wall.distance(w.particles.pos[i]) >= reach, "particle {i} crosses a wall");
+            }
+        }
+        let ws = WallStresses::of(&w);
+        assert!(ws.width <= 0.12 + 0.004 && ws.height <= 0.24 + 0.004);
+    }
+    // too large for the region at 45°: a clear error before any physics
+    let e = specimen::check_fits(&Rect { x0: 0.0, y0: 0.0, x1: 0.25, y1: 0.25 }, 45f64.to_radians(), 0.12, 0.24)
+        .unwrap_err();
+    assert!(e.contains("needs a 254.6 × 254.6 mm region"), "{e}");
+}
+
+#[test]
+fn consolidation_ends_at_sigma3_on_every_wall() {
+    let (w, c) = consolidated();
+    assert!(c.converged, "consolidation did not converge");
+    let ws = WallStresses::of(w);
+    for (k, s) in ws.wall.iter().enumerate() {
+        assert!((s - 1e5).abs() < 0.005 * 1e5, "wall {k}: {s} Pa");
+    }
+    let q = c.equilibrium(w);
+    assert!(q.unbalanced_ratio < 1e-3);
+    assert!((q.void_ratio - 0.21).abs() <= 0.03, "void ratio {}", q.void_ratio);
+    // friction was restored after compaction
+    assert!((w.params.friction - 30f64.to_radians().tan()).abs() < 1e-15);
+}
+
+fn shear(boundary: Boundary, strain: f64) -> (World, Biaxial) {
+    let (w0, _) = consolidated();
+    let m = mix();
+    let mut w = World::from_state(m.shapes().unwrap(), LawSpec::default().build().unwrap(), &w0.state()).unwrap();
+    let params = BiaxialParams {
+        boundary,
+        pressure: 1e5,
+        max_axial_strain: strain,
+        strain_rate: BiaxialParams::strain_rate_for(1e-3, 1e5, 7800.0, m.mean_size().unwrap()),
+        relaxation: 0.5,
+        local_damping: 0.7,
+        record_strain: 0.002,
+        mean_size: m.mean_size().unwrap(),
+        density: 7800.0,
+        friction: 30f64.to_radians().tan(),
+        wall_friction: 10f64.to_radians().tan(),
+    };
+    let mut b = Biaxial::start(params, &mut w);
+    while !b.done {
+        b.advance(&mut w, 10_000).unwrap();
+    }
+    (w, b)
+}
+
+#[test]
+fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
+    for boundary in [Boundary::RigidA, Boundary::RigidB] {
+        let (w, b) = shear(boundary, 0.03);
+        assert!(b.records.len() >= 15);
+        // within 5 % on this 150-particle specimen (5–7 contacts per lateral wall)
+        for r in &b.records[2..] {
+            assert!((r.sigma3 - 1e5).abs() < 0.05e5, "{boundary:?}: σ3 = {} at ε1 = {}", r.sigma3, r.axial_strain);
+        }
+        // quasi-static: on average over the records the walls' forces on the particles cancel
+        // (vertically: platen normals and lateral friction; horizontally: lateral normals and
+        // platen friction), to 1 % of the axial force
+        let rec = &b.records[1..];
+        let (mut fx, mut fy, mut scale) = (0.0, 0.0, 0.0);
+        for r in rec {
+            let [sb, st, sl, sr] = r.wall_stress;
+            let [tb, tt, tl, tr] = r.wall_shear;
+            fy += (sb - st) * r.width - tl + tr;
+            fx += (sl - sr) * r.height - tb + tt;
+            scale += r.sigma1 * r.width;
+        }
+        assert!(fx.abs() < 0.01 * scale && fy.abs() < 0.01 * scale, "{boundary:?}: mean net wall force ({fx}, {fy}) vs {scale}");
+        // loading: the bottom platen moved up at v, the top stayed
+        let h = WallStresses::of(&w).height;
+        assert!(((b.h0 - h) / b.h0 - 0.03).abs() < 1e-3);
+        let rise = w.walls[BOTTOM].velocity.y;
+        assert!((rise - b.platen_speed).abs() < 1e-12 * b.platen_speed.max(1.0));
+        assert_eq!(w.walls[TOP].velocity.y, 0.0);
+        match boundary {
+            // Rigid A: the laterals ride up with the bottom platen
+            Boundary::RigidA => {
+                assert!((w.walls[LEFT].velocity.y - b.platen_speed).abs() < 1e-12);
+                assert!((w.walls[RIGHT].velocity.y - b.platen_speed).abs() < 1e-12);
+            }
+            // Rigid B: the laterals are free vertically: no net vertical force on them
+            Boundary::RigidB => {
+                for k in [LEFT, RIGHT] {
+                    assert!(w.walls[k].tangential_force().abs() < 0.02 * w.walls[k].normal_force());
+                }
+            }
+        }
+        // contraction first, and a peak that obeys sin φ = (R − 1)/(R + 1)
+        assert!(b.records[3].volumetric_strain > 0.0);
+        let (_, r) = b.peak().unwrap();
+        assert!(r > 1.5, "{boundary:?}: peak ratio {r}");
+        let phi = b.peak_friction_angle().unwrap();
+        assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-12);
+    }
+    assert!((friction_angle(3.0).to_degrees() - 30.0).abs() < 1e-12);
+    assert!((friction_angle(5.828427124746191).to_degrees() - 45.0).abs() < 1e-9);
+}
+
+#[test]
+fn saved_state_round_trips_and_resumes_bit_for_bit() {
+    let (w0, _) = consolidated();
+    let m = mix();
+    let build = |s: &WorldState| World::from_state(m.shapes().unwrap(), LawSpec::default().build().unwrap(), s).unwrap();
+    let mut a = build(&w0.state());
+    let params = BiaxialParams {
+        boundary: Boundary::RigidA,
+        pressure: 1e5,
+        max_axial_strain: 0.01,
+        strain_rate: 5.0,
+        relaxation: 0.5,
+        local_damping: 0.7,
+        record_strain: 0.001,
+        mean_size: 3.5e-3,
+        density: 7800.0,
+        friction: 0.5,
+        wall_friction: 0.2,
+    };
+    let mut ba = Biaxial::start(params, &mut a);
+    ba.advance(&mut a, 3000).unwrap();
+    // save: JSON text of the world and the stage, read back
+    let text = serde_json::to_string(&(a.state(), &ba)).unwrap();
+    let (state, bb): (WorldState, Biaxial) = serde_json::from_str(&text).unwrap();
+    // (the walls' last-step resultants are not saved: they are recomputed before use)
+    assert_eq!(serde_json::to_string(&(&state, &bb)).unwrap(), text, "bytes round trip");
+    assert_eq!(state.particles, a.state().particles, "particles round trip");
+    assert_eq!(bb.records, ba.records, "stage round trip");
+    let mut b = build(&state);
+    let mut bb = bb;
+    assert_eq!(a.state_hash(), b.state_hash());
+    ba.advance(&mut a, 4000).unwrap();
+    bb.advance(&mut b, 4000).unwrap();
+    assert_eq!(a.state_hash(), b.state_hash(), "resumed run diverged");
+    assert_eq!(ba.records, bb.records);
+    // the servo controls survived the trip
+    assert!(matches!(b.walls[LEFT].normal_control, AxisControl::Servo { .. }));
+}

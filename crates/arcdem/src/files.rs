@@ -1,0 +1,88 @@
+//! Saved worlds: the master pack (`pack.json`), the consolidated specimen (`specimen.json`) and
+//! run checkpoints (`checkpoint.json`). One JSON layout, versioned:
+//!
+//! ```text
+//! { "format": "arcdem-pack" | "arcdem-specimen" | "arcdem-checkpoint", "version": 1,
+//!   "mix": {classes: [{shape, number_ratio}], density}, "law": {kind, …},
+//!   "info": {…what the file is: pack or specimen measures, or the checkpoint's stage…},
+//!   "state": {params, time, step_index,
+//!             particles: {shape, x, y, angle, vx, vy, omega, mass, inertia, external_fx, external_fy},
+//!             walls: [...], pairs, pair_history, wall_history} }
+//! ```
+//!
+//! SI units throughout; particle fields are plain arrays (`pandas.DataFrame(d["state"]["particles"])`).
+//! Floats are written in the shortest form that reads back to the same bits, and read back with
+//! exact round-tripping, so a loaded file continues the saved run bit for bit.
+
+use crate::output::write_atomic;
+use anyhow::{bail, Context, Result};
+use arcdem_core::contact::law::LawSpec;
+use arcdem_core::protocol::ParticleMix;
+use arcdem_core::world::WorldState;
+use arcdem_core::World;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// File format version.
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedWorld<M> {
+    pub format: String,
+    pub version: u32,
+    pub mix: ParticleMix,
+    pub law: LawSpec,
+    pub info: M,
+    pub state: WorldState,
+}
+
+impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
+    pub fn capture(format: &str, world: &World, mix: &ParticleMix, law: &LawSpec, info: M) -> Self {
+        SavedWorld {
+            format: format.to_string(),
+            version: FORMAT_VERSION,
+            mix: mix.clone(),
+            law: law.clone(),
+            info,
+            state: world.state(),
+        }
+    }
+
+    /// Write atomically (a temporary file renamed into place).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let bytes = serde_json::to_vec(self)?;
+        write_atomic(path, &bytes)
+    }
+
+    /// Read and check the format name and version.
+    pub fn load(path: &Path, format: &str) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let head: serde_json::Value = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a JSON file", path.display()))?;
+        let found = head.get("format").and_then(|f| f.as_str()).unwrap_or("");
+        if found != format {
+            bail!(
+                "{}: expected an {format} file, found format \"{found}\"",
+                path.display()
+            );
+        }
+        let v = head.get("version").and_then(|v| v.as_u64()).unwrap_or(0);
+        if v != FORMAT_VERSION as u64 {
+            bail!(
+                "{}: file version {v}, this arcdem reads version {FORMAT_VERSION}",
+                path.display()
+            );
+        }
+        serde_json::from_str(&text).with_context(|| format!("{}: malformed {format}", path.display()))
+    }
+
+    /// Rebuild the world.
+    pub fn world(&self) -> Result<World> {
+        let shapes = self.mix.shapes().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let law = self.law.build().map_err(|e| anyhow::anyhow!("law: {e}"))?;
+        World::from_state(shapes, law, &self.state).map_err(|e| anyhow::anyhow!("state: {e}"))
+    }
+}
