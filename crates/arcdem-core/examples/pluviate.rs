@@ -28,7 +28,8 @@ fn main() {
         seed: 1,
     };
     let law = LawSpec::default().scaled(scale, Some(0.3));
-    let (mut pl, mut w) = Pluviation::start(params, &mix, mix.shapes().unwrap(), &law, 0.25).unwrap();
+    let (mut pl, mut w) =
+        Pluviation::start(params, &mix, mix.shapes().unwrap(), &law, 0.25).unwrap();
     println!("dt = {:.3e}", w.params.dt);
     let t0 = Instant::now();
     let mut ps = 0.0;
@@ -38,11 +39,23 @@ fn main() {
         ps += n0 as f64 * 5000.0;
         println!(
             "t={:.3} inserted={} phase={:?} KE={:.2e} ubf={:.2e} Z={:.2} wall={:.1}s rate={:.2e}",
-            w.time, pl.inserted, pl.phase, w.kinetic_energy(), w.unbalanced_force_ratio(),
-            coordination_number(&w), t0.elapsed().as_secs_f64(), ps / t0.elapsed().as_secs_f64()
+            w.time,
+            pl.inserted,
+            pl.phase,
+            w.kinetic_energy(),
+            w.unbalanced_force_ratio(),
+            coordination_number(&w),
+            t0.elapsed().as_secs_f64(),
+            ps / t0.elapsed().as_secs_f64()
         );
     }
     let all: Vec<usize> = (0..w.particles.len()).collect();
     let f = orientation_fabric(&w, &all);
-    println!("settled={} surface={:.1} mm fabric Δ={:.3} θ̄={:.1}°", pl.settled, Pluviation::surface(&w) * 1e3, f.magnitude, f.direction.to_degrees());
+    println!(
+        "settled={} surface={:.1} mm fabric Δ={:.3} θ̄={:.1}°",
+        pl.settled,
+        Pluviation::surface(&w) * 1e3,
+        f.magnitude,
+        f.direction.to_degrees()
+    );
 }

@@ -3,7 +3,9 @@
 use arcdem_core::boundary::AxisControl;
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::dynamics::LocalDamping;
-use arcdem_core::measure::{friction_angle, orientation_fabric, WallStresses, BOTTOM, LEFT, RIGHT, TOP};
+use arcdem_core::measure::{
+    friction_angle, orientation_fabric, WallStresses, BOTTOM, LEFT, RIGHT, TOP,
+};
 use arcdem_core::protocol::specimen::{self, Rect};
 use arcdem_core::protocol::*;
 use arcdem_core::world::WorldState;
@@ -40,7 +42,8 @@ fn pack() -> &'static World {
             seed: 7,
         };
         let law = LawSpec::default().scaled(0.01, Some(0.3));
-        let (mut pl, mut w) = Pluviation::start(params, &m, m.shapes().unwrap(), &law, 0.25).unwrap();
+        let (mut pl, mut w) =
+            Pluviation::start(params, &m, m.shapes().unwrap(), &law, 0.25).unwrap();
         while pl.phase != PluviationPhase::Done {
             pl.advance(&mut w, m.density, 10_000).unwrap();
         }
@@ -66,17 +69,14 @@ fn trimmed(tilt: f64, size: f64) -> World {
     let p = pack();
     let region = specimen::usable_region(p, WIDTH, 0.004);
     let law = LawSpec::default();
-    let mut w = specimen::tilt_and_trim(
-        p,
-        &region,
+    let trim = specimen::Trim {
         tilt,
-        size,
-        size,
-        law.build().unwrap(),
-        test_params(p),
-        10f64.to_radians().tan(),
-    )
-    .unwrap();
+        width: size,
+        height: size,
+        wall_friction: 10f64.to_radians().tan(),
+    };
+    let mut w =
+        specimen::tilt_and_trim(p, &region, &trim, law.build().unwrap(), test_params(p)).unwrap();
     let mut probe = World::new(w.shapes.clone(), law.build().unwrap(), w.params.clone());
     probe.add_particle(1, Vec2::ZERO, 0.0, 7800.0);
     w.params.dt = 0.25 * probe.critical_time_step(0.01);
@@ -119,25 +119,43 @@ fn pluviated_pack_has_a_horizontal_bedding_plane() {
     let f = orientation_fabric(p, &all);
     // random initial orientations (Δ ≈ 1/√N ≈ 0.04) end preferentially horizontal
     assert!(f.magnitude > 0.15, "fabric magnitude {}", f.magnitude);
-    assert!(f.direction.to_degrees().abs() < 10.0, "mean direction {}°", f.direction.to_degrees());
+    assert!(
+        f.direction.to_degrees().abs() < 10.0,
+        "mean direction {}°",
+        f.direction.to_degrees()
+    );
     // at rest on the floor: the floor carries the weight
     let weight: f64 = p.particles.mass.iter().sum::<f64>() * 9.81;
     let floor = p.walls[0].normal_force() + p.walls[1].force.y.abs() + p.walls[2].force.y.abs();
-    assert!((floor - weight).abs() < 0.02 * weight, "walls carry {floor}, weight {weight}");
+    assert!(
+        (floor - weight).abs() < 0.02 * weight,
+        "walls carry {floor}, weight {weight}"
+    );
 }
 
 /// A synthetic anisotropic "pack" (lattice, orientations around 0° ± 25°) for the geometry of
 /// tilt and trim, with enough particles that the fabric direction is sharp.
 fn lattice_pack() -> World {
     let m = mix();
-    let mut w = World::new(m.shapes().unwrap(), LawSpec::default().build().unwrap(), WorldParams::default());
+    let mut w = World::new(
+        m.shapes().unwrap(),
+        LawSpec::default().build().unwrap(),
+        WorldParams::default(),
+    );
     let mut k = 0u64;
     for iy in 0..100 {
         for ix in 0..60 {
-            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            k = k
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let u = (k >> 11) as f64 / (1u64 << 53) as f64;
             let th = (u - 0.5) * 50f64.to_radians();
-            w.add_particle(ix % 2, Vec2::new(0.0025 + 0.005 * ix as f64, 0.0025 + 0.005 * iy as f64), th, 7800.0);
+            w.add_particle(
+                ix % 2,
+                Vec2::new(0.0025 + 0.005 * ix as f64, 0.0025 + 0.005 * iy as f64),
+                th,
+                7800.0,
+            );
         }
     }
     w
@@ -146,40 +164,65 @@ fn lattice_pack() -> World {
 #[test]
 fn tilting_turns_the_bedding_plane_by_delta() {
     let p = lattice_pack();
-    let region = Rect { x0: 0.0, y0: 0.0, x1: 0.3, y1: 0.5 };
+    let region = Rect {
+        x0: 0.0,
+        y0: 0.0,
+        x1: 0.3,
+        y1: 0.5,
+    };
     for delta in [0.0f64, 30.0, 45.0, 60.0, 90.0] {
         let d = delta.to_radians();
+        let trim = specimen::Trim {
+            tilt: d,
+            width: 0.12,
+            height: 0.24,
+            wall_friction: 0.1,
+        };
         let w = specimen::tilt_and_trim(
             &p,
             &region,
-            d,
-            0.12,
-            0.24,
+            &trim,
             LawSpec::default().build().unwrap(),
             WorldParams::default(),
-            0.1,
         )
         .unwrap();
         let all: Vec<usize> = (0..w.particles.len()).collect();
         let f = orientation_fabric(&w, &all);
         let err = (f.direction - d + std::f64::consts::FRAC_PI_2).rem_euclid(std::f64::consts::PI)
             - std::f64::consts::FRAC_PI_2;
-        assert!(err.to_degrees().abs() < 2.0, "δ = {delta}°: fabric at {}°", f.direction.to_degrees());
+        assert!(
+            err.to_degrees().abs() < 2.0,
+            "δ = {delta}°: fabric at {}°",
+            f.direction.to_degrees()
+        );
         assert!(w.particles.len() > 1000);
         // the walls enclose every particle and touch none (placed at the outer extents)
         for i in 0..w.particles.len() {
             for wall in &w.walls {
                 let s = &w.shapes[w.particles.shape[i] as usize];
                 let reach = s.support((-wall.normal).angle() - w.particles.angle[i]);
-                assert!(wall.distance(w.particles.pos[i]) >= reach, "particle {i} crosses a wall");
+                assert!(
+                    wall.distance(w.particles.pos[i]) >= reach,
+                    "particle {i} crosses a wall"
+                );
             }
         }
         let ws = WallStresses::of(&w);
         assert!(ws.width <= 0.12 + 0.004 && ws.height <= 0.24 + 0.004);
     }
     // too large for the region at 45°: a clear error before any physics
-    let e = specimen::check_fits(&Rect { x0: 0.0, y0: 0.0, x1: 0.25, y1: 0.25 }, 45f64.to_radians(), 0.12, 0.24)
-        .unwrap_err();
+    let e = specimen::check_fits(
+        &Rect {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 0.25,
+            y1: 0.25,
+        },
+        45f64.to_radians(),
+        0.12,
+        0.24,
+    )
+    .unwrap_err();
     assert!(e.contains("needs a 254.6 × 254.6 mm region"), "{e}");
 }
 
@@ -193,7 +236,11 @@ fn consolidation_ends_at_sigma3_on_every_wall() {
     }
     let q = c.equilibrium(w);
     assert!(q.unbalanced_ratio < 1e-3);
-    assert!((q.void_ratio - 0.21).abs() <= 0.03, "void ratio {}", q.void_ratio);
+    assert!(
+        (q.void_ratio - 0.21).abs() <= 0.03,
+        "void ratio {}",
+        q.void_ratio
+    );
     // friction was restored after compaction
     assert!((w.params.friction - 30f64.to_radians().tan()).abs() < 1e-15);
 }
@@ -201,7 +248,12 @@ fn consolidation_ends_at_sigma3_on_every_wall() {
 fn shear(boundary: Boundary, strain: f64) -> (World, Biaxial) {
     let (w0, _) = consolidated();
     let m = mix();
-    let mut w = World::from_state(m.shapes().unwrap(), LawSpec::default().build().unwrap(), &w0.state()).unwrap();
+    let mut w = World::from_state(
+        m.shapes().unwrap(),
+        LawSpec::default().build().unwrap(),
+        &w0.state(),
+    )
+    .unwrap();
     let params = BiaxialParams {
         boundary,
         pressure: 1e5,
@@ -229,7 +281,12 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
         assert!(b.records.len() >= 15);
         // within 5 % on this 150-particle specimen (5–7 contacts per lateral wall)
         for r in &b.records[2..] {
-            assert!((r.sigma3 - 1e5).abs() < 0.05e5, "{boundary:?}: σ3 = {} at ε1 = {}", r.sigma3, r.axial_strain);
+            assert!(
+                (r.sigma3 - 1e5).abs() < 0.05e5,
+                "{boundary:?}: σ3 = {} at ε1 = {}",
+                r.sigma3,
+                r.axial_strain
+            );
         }
         // quasi-static: on average over the records the walls' forces on the particles cancel
         // (vertically: platen normals and lateral friction; horizontally: lateral normals and
@@ -243,7 +300,10 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             fx += (sl - sr) * r.height - tb + tt;
             scale += r.sigma1 * r.width;
         }
-        assert!(fx.abs() < 0.01 * scale && fy.abs() < 0.01 * scale, "{boundary:?}: mean net wall force ({fx}, {fy}) vs {scale}");
+        assert!(
+            fx.abs() < 0.01 * scale && fy.abs() < 0.01 * scale,
+            "{boundary:?}: mean net wall force ({fx}, {fy}) vs {scale}"
+        );
         // loading: the bottom platen moved up at v, the top stayed
         let h = WallStresses::of(&w).height;
         assert!(((b.h0 - h) / b.h0 - 0.03).abs() < 1e-3);
@@ -278,7 +338,9 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
 fn saved_state_round_trips_and_resumes_bit_for_bit() {
     let (w0, _) = consolidated();
     let m = mix();
-    let build = |s: &WorldState| World::from_state(m.shapes().unwrap(), LawSpec::default().build().unwrap(), s).unwrap();
+    let build = |s: &WorldState| {
+        World::from_state(m.shapes().unwrap(), LawSpec::default().build().unwrap(), s).unwrap()
+    };
     let mut a = build(&w0.state());
     let params = BiaxialParams {
         boundary: Boundary::RigidA,
@@ -299,7 +361,11 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
     let text = serde_json::to_string(&(a.state(), &ba)).unwrap();
     let (state, bb): (WorldState, Biaxial) = serde_json::from_str(&text).unwrap();
     // (the walls' last-step resultants are not saved: they are recomputed before use)
-    assert_eq!(serde_json::to_string(&(&state, &bb)).unwrap(), text, "bytes round trip");
+    assert_eq!(
+        serde_json::to_string(&(&state, &bb)).unwrap(),
+        text,
+        "bytes round trip"
+    );
     assert_eq!(state.particles, a.state().particles, "particles round trip");
     assert_eq!(bb.records, ba.records, "stage round trip");
     let mut b = build(&state);
@@ -310,5 +376,8 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
     assert_eq!(a.state_hash(), b.state_hash(), "resumed run diverged");
     assert_eq!(ba.records, bb.records);
     // the servo controls survived the trip
-    assert!(matches!(b.walls[LEFT].normal_control, AxisControl::Servo { .. }));
+    assert!(matches!(
+        b.walls[LEFT].normal_control,
+        AxisControl::Servo { .. }
+    ));
 }

@@ -5,13 +5,13 @@
 //! 0.12 m wide box, deposited by the demo's shelf placement (seeded) — see the README for how
 //! far that is from a settled pack.
 use crate::files::SavedWorld;
-use std::path::Path;
 use anyhow::{bail, Context, Result};
 use arcdem_core::boundary::Wall;
 use arcdem_core::contact::law::{LawSpec, LinearSpringDashpot};
 use arcdem_core::shape::Polyarc;
 use arcdem_core::{Vec2, World, WorldParams};
 use serde::Serialize;
+use std::path::Path;
 use std::time::Instant;
 
 const DISC10K: &str = include_str!("../data/disc10k.txt");
@@ -85,14 +85,21 @@ pub fn oval10k(from: Option<&Path>) -> Result<World> {
     let Some(path) = from else {
         bail!("--workload oval10k needs a dense oval pack: pass --from RUN/specimen.json (made by `arcdem specimen --preset paper`)");
     };
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let head: serde_json::Value = serde_json::from_str(&text)?;
     let format = head["format"].as_str().unwrap_or("").to_string();
     let saved: SavedWorld<serde_json::Value> = SavedWorld::load(path, &format)?;
     saved.world()
 }
 
-pub fn run(workload: &str, from: Option<&Path>, threads: usize, steps: u64, warmup: u64) -> Result<BenchResult> {
+pub fn run(
+    workload: &str,
+    from: Option<&Path>,
+    threads: usize,
+    steps: u64,
+    warmup: u64,
+) -> Result<BenchResult> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

@@ -159,13 +159,6 @@ pub struct RunConfig {
 }
 
 impl Config {
-    /// Parse TOML text (errors name the key and line).
-    pub fn parse(text: &str, origin: &str) -> Result<Config> {
-        let value: toml::Value =
-            toml::from_str(text).with_context(|| format!("{origin}: not valid TOML"))?;
-        Self::from_value(value, origin)
-    }
-
     fn from_value(value: toml::Value, origin: &str) -> Result<Config> {
         let cfg: Config = value
             .try_into()

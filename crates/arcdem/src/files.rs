@@ -76,7 +76,8 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
                 path.display()
             );
         }
-        serde_json::from_str(&text).with_context(|| format!("{}: malformed {format}", path.display()))
+        serde_json::from_str(&text)
+            .with_context(|| format!("{}: malformed {format}", path.display()))
     }
 
     /// Rebuild the world.

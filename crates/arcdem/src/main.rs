@@ -56,6 +56,10 @@ enum Command {
     Resume {
         /// The run folder.
         dir: PathBuf,
+        /// Change the config from here on (e.g. --set pack.stiffness_scale=0.01 after a runaway
+        /// overlap); the run is then no longer identical to an uninterrupted one.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -104,7 +108,10 @@ fn load_config(job: &JobArgs) -> Result<config::Config> {
             std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
             p.display().to_string(),
         ),
-        (None, Some(name)) => (config::preset(name)?.to_string(), format!("preset '{name}'")),
+        (None, Some(name)) => (
+            config::preset(name)?.to_string(),
+            format!("preset '{name}'"),
+        ),
         (None, None) => (
             config::DEFAULT_CONFIG.to_string(),
             "embedded default config".to_string(),
@@ -164,16 +171,24 @@ fn real_main() -> Result<i32> {
         Command::Run(args) => job(args, pipeline::Goal::Run),
         Command::Pack(args) => job(args, pipeline::Goal::Pack),
         Command::Specimen(args) => job(args, pipeline::Goal::Specimen),
-        Command::Resume { dir, quiet } => {
-            let text = std::fs::read_to_string(dir.join("config.toml"))
-                .with_context(|| format!("{} is not a run folder (no config.toml)", dir.display()))?;
-            let cfg = config::Config::parse(&text, &dir.join("config.toml").display().to_string())?;
+        Command::Resume { dir, sets, quiet } => {
+            let text = std::fs::read_to_string(dir.join("config.toml")).with_context(|| {
+                format!("{} is not a run folder (no config.toml)", dir.display())
+            })?;
+            let origin = dir.join("config.toml").display().to_string();
+            let cfg = config::Config::with_overrides(&text, &origin, &sets)?;
+            if !sets.is_empty() {
+                eprintln!("resuming with changed settings ({}): the result will differ from an uninterrupted run", sets.join(", "));
+                output::write_atomic(&dir.join("config.toml"), toml::to_string_pretty(&cfg)?.as_bytes())?;
+            }
             let goal: serde_json::Value = serde_json::from_str(
-                &std::fs::read_to_string(dir.join("job.json"))
-                    .with_context(|| format!("{} is not a run folder (no job.json)", dir.display()))?,
+                &std::fs::read_to_string(dir.join("job.json")).with_context(|| {
+                    format!("{} is not a run folder (no job.json)", dir.display())
+                })?,
             )?;
             let goal: pipeline::Goal = serde_json::from_value(goal["goal"].clone())?;
             let mut p = pipeline::Pipeline::new(cfg, &dir, quiet, None)?;
+            p.changed = !sets.is_empty();
             let outcome = p.execute(goal, true)?;
             report(outcome, &dir)
         }

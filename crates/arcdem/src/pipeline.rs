@@ -73,6 +73,7 @@ pub struct SpecimenInfo {
     pub target_void_ratio: f64,
     pub void_ratio_within_tolerance: bool,
     pub compaction_void_ratio: Option<f64>,
+    pub compaction_time_s: Option<f64>,
     pub coordination_number: f64,
     pub fabric_direction_deg: f64,
     pub fabric_magnitude: f64,
@@ -89,6 +90,9 @@ pub struct SpecimenInfo {
     pub seed: u64,
 }
 
+/// The stage a checkpoint was taken in (with its state). Built only when a checkpoint is
+/// written, so the size difference of the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "stage", rename_all = "snake_case")]
 enum Stage {
@@ -125,6 +129,8 @@ pub struct Pipeline {
     pub out: PathBuf,
     pub quiet: bool,
     pub stop_at_step: Option<u64>,
+    /// Resumed with `--set`: the stage in the checkpoint takes the new contact settings.
+    pub changed: bool,
     mix: ParticleMix,
     law: LawSpec,
     wall_time: f64,
@@ -150,6 +156,7 @@ impl Pipeline {
             out: out.to_path_buf(),
             quiet,
             stop_at_step,
+            changed: false,
             mix,
             law,
             wall_time: 0.0,
@@ -210,7 +217,13 @@ impl Pipeline {
         bar
     }
 
-    fn save_checkpoint(&self, goal: Goal, world: &World, stage: &Stage, law: &LawSpec) -> Result<()> {
+    fn save_checkpoint(
+        &self,
+        goal: Goal,
+        world: &World,
+        stage: &Stage,
+        law: &LawSpec,
+    ) -> Result<()> {
         let info = CheckpointInfo {
             goal,
             wall_time_s: self.elapsed(),
@@ -258,7 +271,13 @@ impl Pipeline {
                     None => Ok(self.stopped()),
                 };
             }
-            Some((Stage::Pack { pluviation }, world)) => {
+            Some((Stage::Pack { pluviation }, mut world)) => {
+                if self.changed {
+                    // the pouring law may have changed: new stiffness, new time step
+                    let law = self.pack_law();
+                    world.set_law(law.build().map_err(|e| anyhow::anyhow!("{e}"))?);
+                    world.params.dt = self.cfg.run.time_step_safety * critical_dt(&world, &law, self.mix.density)?;
+                }
                 let pack = self.pluviate(goal, world, pluviation)?;
                 return self.after_pack(goal, pack);
             }
@@ -316,7 +335,11 @@ impl Pipeline {
         }
     }
 
-    fn after_specimen(&mut self, goal: Goal, (world, info): (World, SpecimenInfo)) -> Result<Outcome> {
+    fn after_specimen(
+        &mut self,
+        goal: Goal,
+        (world, info): (World, SpecimenInfo),
+    ) -> Result<Outcome> {
         if goal == Goal::Specimen {
             let _ = std::fs::remove_file(self.out.join(CHECKPOINT));
             return Ok(Outcome::Specimen(info));
@@ -325,7 +348,9 @@ impl Pipeline {
     }
 
     /// Drive a stage: chunks of steps, progress, checkpoints, `--stop-at-step`. Returns false
-    /// when stopped on request.
+    /// when stopped on request. (The four closures are the stage's whole interface: advance,
+    /// finished?, progress, and its checkpoint form.)
+    #[allow(clippy::too_many_arguments)]
     fn drive<S>(
         &self,
         goal: Goal,
@@ -339,6 +364,9 @@ impl Pipeline {
         wrap: impl Fn(&S) -> Stage,
     ) -> Result<bool> {
         let bar = self.bar(label);
+        // no terminal (a background run writing to a log): a plain line every minute instead
+        let plain = !self.quiet && bar.is_hidden();
+        let mut last_line = Instant::now();
         let mut last_ckpt = Instant::now();
         let chunk = 200u64;
         while !done(stage, world) {
@@ -354,6 +382,15 @@ impl Pipeline {
             advance(stage, world, n)?;
             let (f, msg) = progress(stage, world);
             bar.set_position((f * 1000.0) as u64);
+            if plain && last_line.elapsed().as_secs_f64() >= 60.0 {
+                eprintln!(
+                    "{label}: {:5.1} % step {} — {msg} [{:.0} s]",
+                    100.0 * f,
+                    world.step_index,
+                    self.elapsed()
+                );
+                last_line = Instant::now();
+            }
             bar.set_message(msg);
             if last_ckpt.elapsed().as_secs_f64() >= self.cfg.run.checkpoint_interval_s {
                 self.save_checkpoint(goal, world, &wrap(stage), law)?;
@@ -404,12 +441,19 @@ impl Pipeline {
     }
 
     fn pack_law(&self) -> LawSpec {
-        self.law
-            .scaled(self.cfg.pack.stiffness_scale, Some(self.cfg.pack.damping_ratio))
+        self.law.scaled(
+            self.cfg.pack.stiffness_scale,
+            Some(self.cfg.pack.damping_ratio),
+        )
     }
 
     /// Pluviate to the end; saves pack.json and its pictures. None when stopped on request.
-    fn pluviate(&self, goal: Goal, mut world: World, mut pl: Pluviation) -> Result<Option<(World, PackInfo)>> {
+    fn pluviate(
+        &self,
+        goal: Goal,
+        mut world: World,
+        mut pl: Pluviation,
+    ) -> Result<Option<(World, PackInfo)>> {
         let law = self.pack_law();
         let density = self.mix.density;
         let n = pl.params.count;
@@ -426,7 +470,12 @@ impl Pipeline {
             |s, _| s.phase == PluviationPhase::Done,
             |s, w| {
                 (
-                    0.95 * s.progress() + if s.phase == PluviationPhase::Raining { 0.0 } else { 0.05 },
+                    0.95 * s.progress()
+                        + if s.phase == PluviationPhase::Raining {
+                            0.0
+                        } else {
+                            0.05
+                        },
                     format!(
                         "{} / {n} in, t = {:.3} s, KE = {:.1e} J/m",
                         s.inserted,
@@ -435,13 +484,22 @@ impl Pipeline {
                     ),
                 )
             },
-            |s| Stage::Pack { pluviation: s.clone() },
+            |s| Stage::Pack {
+                pluviation: s.clone(),
+            },
         )?;
         if !ok {
             return Ok(None);
         }
         if !pl.settled {
-            self.save_checkpoint(goal, &world, &Stage::Pack { pluviation: pl.clone() }, &law)?;
+            self.save_checkpoint(
+                goal,
+                &world,
+                &Stage::Pack {
+                    pluviation: pl.clone(),
+                },
+                &law,
+            )?;
             bail!(
                 "the master pack did not settle within pack.max_time_s = {} s (KE = {:.2e} J/m, unbalanced-force ratio {:.2e}); raise pack.max_time_s",
                 self.cfg.pack.max_time_s,
@@ -495,7 +553,10 @@ impl Pipeline {
         plots::rose(
             &world.particles.angle,
             12,
-            &format!("master pack long axes: Δ = {:.3}, θ̄ = {:.1}°", info.fabric_magnitude, info.fabric_direction_deg),
+            &format!(
+                "master pack long axes: Δ = {:.3}, θ̄ = {:.1}°",
+                info.fabric_magnitude, info.fabric_direction_deg
+            ),
             &self.out.join("pack_rose.png"),
         )?;
         Ok(Some((world, info)))
@@ -514,30 +575,36 @@ impl Pipeline {
         }
     }
 
-    fn start_consolidation(&self, pack: &World, pack_info: &PackInfo) -> Result<(World, Consolidation)> {
+    fn start_consolidation(
+        &self,
+        pack: &World,
+        pack_info: &PackInfo,
+    ) -> Result<(World, Consolidation)> {
         let c = &self.cfg;
         let s = &c.specimen;
-        let region = specimen::usable_region(pack, pack_info.container_width_mm * 1e-3, s.margin_mm * 1e-3);
-        let law = self.law.build().map_err(|e| anyhow::anyhow!("contact.law: {e}"))?;
+        let region = specimen::usable_region(
+            pack,
+            pack_info.container_width_mm * 1e-3,
+            s.margin_mm * 1e-3,
+        );
         let mut params = self.test_params(pack);
         let mu_w = c.contact.wall_friction_deg.to_radians().tan();
+        let trim = specimen::Trim {
+            tilt: s.tilt_angle_deg.to_radians(),
+            width: s.width_mm * 1e-3,
+            height: s.height_mm * 1e-3,
+            wall_friction: mu_w,
+        };
         let mut world = specimen::tilt_and_trim(
             pack,
             &region,
-            s.tilt_angle_deg.to_radians(),
-            s.width_mm * 1e-3,
-            s.height_mm * 1e-3,
+            &trim,
             self.law.build().map_err(|e| anyhow::anyhow!("{e}"))?,
             params.clone(),
-            mu_w,
         )
         .map_err(|e| anyhow::anyhow!("specimen: {e}"))?;
         // the test's time step, from the test's (stiffer) law
-        let mut probe = World::new(pack.shapes.clone(), law, params.clone());
-        for k in 0..pack.shapes.len() {
-            probe.add_particle(k, Vec2::new(k as f64, 0.0), 0.0, self.mix.density);
-        }
-        params.dt = c.run.time_step_safety * probe.critical_time_step(0.01);
+        params.dt = c.run.time_step_safety * critical_dt(pack, &self.law, self.mix.density)?;
         world.params.dt = params.dt;
         let cp = ConsolidationParams {
             pressure: c.test.confining_pressure_kpa * 1e3,
@@ -560,7 +627,12 @@ impl Pipeline {
     }
 
     /// Consolidate; saves specimen.json and its pictures. None when stopped on request.
-    fn consolidate(&self, goal: Goal, mut world: World, mut cons: Consolidation) -> Result<Option<(World, SpecimenInfo)>> {
+    fn consolidate(
+        &self,
+        goal: Goal,
+        mut world: World,
+        mut cons: Consolidation,
+    ) -> Result<Option<(World, SpecimenInfo)>> {
         let law = self.law.clone();
         let target = cons.params.target_void_ratio;
         let t0 = cons.start_time;
@@ -571,7 +643,10 @@ impl Pipeline {
             &mut world,
             &mut cons,
             &law,
-            |s, w, k| s.advance(w, k).map_err(|e| anyhow::anyhow!("consolidation stopped: {e}")),
+            |s, w, k| {
+                s.advance(w, k)
+                    .map_err(|e| anyhow::anyhow!("consolidation stopped: {e}"))
+            },
             |s, _| s.phase == ConsolidationPhase::Done,
             |s, w| {
                 let q = s.equilibrium(w);
@@ -586,7 +661,9 @@ impl Pipeline {
                     ),
                 )
             },
-            |s| Stage::Consolidation { consolidation: s.clone() },
+            |s| Stage::Consolidation {
+                consolidation: s.clone(),
+            },
         )?;
         if !ok {
             return Ok(None);
@@ -610,7 +687,14 @@ impl Pipeline {
         let info = SpecimenInfo {
             particles: world.particles.len(),
             class_counts: (0..world.shapes.len())
-                .map(|k| world.particles.shape.iter().filter(|&&s| s as usize == k).count())
+                .map(|k| {
+                    world
+                        .particles
+                        .shape
+                        .iter()
+                        .filter(|&&s| s as usize == k)
+                        .count()
+                })
                 .collect(),
             tilt_angle_deg: c.specimen.tilt_angle_deg,
             confining_pressure_kpa: c.test.confining_pressure_kpa,
@@ -618,8 +702,10 @@ impl Pipeline {
             height_mm: ws.height * 1e3,
             void_ratio: q.void_ratio,
             target_void_ratio: target,
-            void_ratio_within_tolerance: (q.void_ratio - target).abs() <= c.specimen.void_ratio_tolerance,
+            void_ratio_within_tolerance: (q.void_ratio - target).abs()
+                <= c.specimen.void_ratio_tolerance,
             compaction_void_ratio: cons.compaction_void_ratio,
+            compaction_time_s: cons.compaction_time,
             coordination_number: coordination_number(&world),
             fabric_direction_deg: deg(f.direction),
             fabric_magnitude: f.magnitude,
@@ -672,7 +758,13 @@ impl Pipeline {
         Ok(Some((world, info)))
     }
 
-    fn shear(&self, goal: Goal, mut world: World, spec: SpecimenInfo, resumed: Option<Biaxial>) -> Result<Outcome> {
+    fn shear(
+        &self,
+        goal: Goal,
+        mut world: World,
+        spec: SpecimenInfo,
+        resumed: Option<Biaxial>,
+    ) -> Result<Outcome> {
         let c = &self.cfg;
         let t = &c.test;
         let law = self.law.clone();
@@ -685,7 +777,12 @@ impl Pipeline {
                 let rate = if t.axial_strain_rate > 0.0 {
                     t.axial_strain_rate
                 } else {
-                    BiaxialParams::strain_rate_for(t.inertial_number, pressure, self.mix.density, size)
+                    BiaxialParams::strain_rate_for(
+                        t.inertial_number,
+                        pressure,
+                        self.mix.density,
+                        size,
+                    )
                 };
                 let params = BiaxialParams {
                     boundary,
@@ -711,7 +808,10 @@ impl Pipeline {
             &mut world,
             &mut bx,
             &law,
-            |s, w, k| s.advance(w, k).map_err(|e| anyhow::anyhow!("shearing stopped: {e}")),
+            |s, w, k| {
+                s.advance(w, k)
+                    .map_err(|e| anyhow::anyhow!("shearing stopped: {e}"))
+            },
             |s, _| s.done,
             |s, w| {
                 let r = s.records.last().copied();
@@ -745,15 +845,26 @@ impl Pipeline {
         let pts: Vec<(f64, f64, f64)> = bx
             .records
             .iter()
-            .map(|r| (100.0 * r.axial_strain, r.stress_ratio, 100.0 * r.volumetric_strain))
+            .map(|r| {
+                (
+                    100.0 * r.axial_strain,
+                    r.stress_ratio,
+                    100.0 * r.volumetric_strain,
+                )
+            })
             .collect();
         plots::curves(
-            &[(format!("δ = {}°, {}", c.specimen.tilt_angle_deg, t.boundary), pts)],
+            &[(
+                format!("δ = {}°, {}", c.specimen.tilt_angle_deg, t.boundary),
+                pts,
+            )],
             &format!(
                 "biaxial test, σ3 = {} kPa, e0 = {:.3}, φp = {:.1}°",
                 t.confining_pressure_kpa,
                 spec.void_ratio,
-                summary["peak_friction_angle_wall_deg"].as_f64().unwrap_or(f64::NAN)
+                summary["peak_friction_angle_wall_deg"]
+                    .as_f64()
+                    .unwrap_or(f64::NAN)
             ),
             &out.join("curves.png"),
         )?;
@@ -762,12 +873,28 @@ impl Pipeline {
             &world,
             [w[2].point.x, w[0].point.y, w[3].point.x, w[1].point.y],
             Colouring::Orientation,
-            &format!("after shearing to ε1 = {:.1} %", 100.0 * bx.axial_strain(&world)),
+            &format!(
+                "after shearing to ε1 = {:.1} %",
+                100.0 * bx.axial_strain(&world)
+            ),
             &out.join("final.png"),
         )?;
         let _ = std::fs::remove_file(out.join(CHECKPOINT));
         Ok(Outcome::Run(summary))
     }
+}
+
+/// The critical time step of one particle of each class under `law` (the densest case).
+fn critical_dt(world: &World, law: &LawSpec, density: f64) -> Result<f64> {
+    let mut probe = World::new(
+        world.shapes.clone(),
+        law.build().map_err(|e| anyhow::anyhow!("{e}"))?,
+        world.params.clone(),
+    );
+    for k in 0..world.shapes.len() {
+        probe.add_particle(k, Vec2::new(k as f64, 0.0), 0.0, density);
+    }
+    Ok(probe.critical_time_step(0.01))
 }
 
 /// history.csv: one row per record; units in the column names.
@@ -828,11 +955,21 @@ fn write_history(path: &Path, b: &Biaxial) -> Result<()> {
     write_atomic(path, &csv_bytes(&HISTORY_COLUMNS, &rows)?)
 }
 
-fn summary(c: &Config, spec: &SpecimenInfo, b: &Biaxial, world: &World, wall: f64) -> serde_json::Value {
+fn summary(
+    c: &Config,
+    spec: &SpecimenInfo,
+    b: &Biaxial,
+    world: &World,
+    wall: f64,
+) -> serde_json::Value {
     let peak = b.peak();
     let (k, r) = peak.unwrap_or((0, f64::NAN));
     let rec = &b.records;
-    let max_i = rec.iter().skip(1).map(|r| r.inertial_number).fold(0.0, f64::max);
+    let max_i = rec
+        .iter()
+        .skip(1)
+        .map(|r| r.inertial_number)
+        .fold(0.0, f64::max);
     let servo_err = rec
         .iter()
         .skip(1)
@@ -845,7 +982,10 @@ fn summary(c: &Config, spec: &SpecimenInfo, b: &Biaxial, world: &World, wall: f6
         .map(|x| x.stress_ratio)
         .collect();
     let residual = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
-    let min_ev = rec.iter().map(|x| x.volumetric_strain).fold(f64::NEG_INFINITY, f64::max);
+    let min_ev = rec
+        .iter()
+        .map(|x| x.volumetric_strain)
+        .fold(f64::NEG_INFINITY, f64::max);
     let quasi = max_i < QUASI_STATIC_INERTIAL_NUMBER;
     serde_json::json!({
         "peak_stress_ratio_wall": r,

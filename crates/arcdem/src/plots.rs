@@ -23,7 +23,11 @@ fn register_font() {
     });
 }
 
-fn atomic_png(path: &Path, size: (u32, u32), draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<()>) -> Result<()> {
+fn atomic_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<()>,
+) -> Result<()> {
     register_font();
     let tmp = path.with_extension("tmp.png");
     {
@@ -62,7 +66,13 @@ fn hue(h: f64) -> RGBColor {
 
 /// Draw the particles (and the walls' positions as a frame) of `world` in the box
 /// [x0, x1] × [y0, y1] (m), 900 px wide.
-pub fn draw_world(world: &World, bounds: [f64; 4], colouring: Colouring, title: &str, path: &Path) -> Result<()> {
+pub fn draw_world(
+    world: &World,
+    bounds: [f64; 4],
+    colouring: Colouring,
+    title: &str,
+    path: &Path,
+) -> Result<()> {
     let [x0, y0, x1, y1] = bounds;
     let px_w = 900u32;
     let scale = (px_w - 20) as f64 / (x1 - x0);
@@ -95,14 +105,19 @@ pub fn draw_world(world: &World, bounds: [f64; 4], colouring: Colouring, title: 
                 Colouring::Size => size_colours[p.shape[i] as usize % size_colours.len()],
                 Colouring::Orientation => hue(p.angle[i] / std::f64::consts::PI),
             };
-            root.draw(&Polygon::new(pts.clone(), c.filled())).map_err(err)?;
+            root.draw(&Polygon::new(pts.clone(), c.filled()))
+                .map_err(err)?;
             let mut closed = pts;
             closed.push(closed[0]);
             root.draw(&PathElement::new(closed, BLACK.mix(0.6).stroke_width(1)))
                 .map_err(err)?;
         }
-        root.draw(&Text::new(title.to_string(), (12, 4), ("sans-serif", 16).into_font()))
-            .map_err(err)?;
+        root.draw(&Text::new(
+            title.to_string(),
+            (12, 4),
+            ("sans-serif", 16).into_font(),
+        ))
+        .map_err(err)?;
         Ok(())
     })
 }
@@ -121,8 +136,12 @@ pub fn rose(angles: &[f64], bins: usize, title: &str, path: &Path) -> Result<()>
         let (cx, cy, rmax) = (300.0, 330.0, 260.0);
         for ring in 1..=4 {
             let r = rmax * ring as f64 / 4.0;
-            root.draw(&Circle::new((cx as i32, cy as i32), r as i32, BLACK.mix(0.2).stroke_width(1)))
-                .map_err(err)?;
+            root.draw(&Circle::new(
+                (cx as i32, cy as i32),
+                r as i32,
+                BLACK.mix(0.2).stroke_width(1),
+            ))
+            .map_err(err)?;
         }
         for (k, &c) in counts.iter().enumerate() {
             let r = rmax * (c as f64 / total) / fmax;
@@ -140,12 +159,23 @@ pub fn rose(angles: &[f64], bins: usize, title: &str, path: &Path) -> Result<()>
                     .map_err(err)?;
             }
         }
-        root.draw(&PathElement::new(vec![(40, cy as i32), (560, cy as i32)], BLACK.mix(0.4)))
-            .map_err(err)?;
-        root.draw(&Text::new(title.to_string(), (10, 8), ("sans-serif", 16).into_font()))
-            .map_err(err)?;
+        root.draw(&PathElement::new(
+            vec![(40, cy as i32), (560, cy as i32)],
+            BLACK.mix(0.4),
+        ))
+        .map_err(err)?;
         root.draw(&Text::new(
-            format!("outer ring = {:.1} % of particles per {:.0}° bin", 100.0 * fmax, 180.0 / bins as f64),
+            title.to_string(),
+            (10, 8),
+            ("sans-serif", 16).into_font(),
+        ))
+        .map_err(err)?;
+        root.draw(&Text::new(
+            format!(
+                "outer ring = {:.1} % of particles per {:.0}° bin",
+                100.0 * fmax,
+                180.0 / bins as f64
+            ),
             (10, 612),
             ("sans-serif", 14).into_font(),
         ))
@@ -154,8 +184,11 @@ pub fn rose(angles: &[f64], bins: usize, title: &str, path: &Path) -> Result<()>
     })
 }
 
+/// One curve of [`curves`]: a label and (ε1 %, σ1/σ3, εv %) points.
+pub type Curve = (String, Vec<(f64, f64, f64)>);
+
 /// Two panels like the paper's Figure 4: σ1/σ3 against ε1 and εv against ε1 (in %).
-pub fn curves(series: &[(String, Vec<(f64, f64, f64)>)], title: &str, path: &Path) -> Result<()> {
+pub fn curves(series: &[Curve], title: &str, path: &Path) -> Result<()> {
     atomic_png(path, (900, 900), |root| {
         let panels = root.split_evenly((2, 1));
         let emax = series
@@ -206,12 +239,18 @@ pub fn curves(series: &[(String, Vec<(f64, f64, f64)>)], title: &str, path: &Pat
             .map_err(err)?;
         for (k, (name, s)) in series.iter().enumerate() {
             let c = palette[k % palette.len()];
-            top.draw_series(LineSeries::new(s.iter().map(|r| (r.0, r.1)), c.stroke_width(2)))
-                .map_err(err)?
-                .label(name.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            top.draw_series(LineSeries::new(
+                s.iter().map(|r| (r.0, r.1)),
+                c.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
             bottom
-                .draw_series(LineSeries::new(s.iter().map(|r| (r.0, r.2)), c.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    s.iter().map(|r| (r.0, r.2)),
+                    c.stroke_width(2),
+                ))
                 .map_err(err)?;
         }
         top.configure_series_labels()

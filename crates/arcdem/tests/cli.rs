@@ -6,20 +6,155 @@ fn arcdem() -> Command {
     Command::new(env!("CARGO_BIN_EXE_arcdem"))
 }
 
+/// The shrunk pipeline: a 300-particle master pack in a 25 mm container, a 17 × 17 mm specimen.
+const TINY: [&str; 16] = [
+    "--set",
+    "particles.count=300",
+    "--set",
+    "container.width_mm=25",
+    "--set",
+    "specimen.width_mm=17",
+    "--set",
+    "specimen.height_mm=17",
+    "--set",
+    "specimen.margin_mm=2",
+    "--set",
+    "specimen.void_ratio_tolerance=0.05",
+    "--set",
+    "test.max_axial_strain=0.02",
+    "--set",
+    "run.checkpoint_interval_s=0.5",
+];
+
+fn run_ok(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    let out = arcdem().args(args).arg("--out").arg(dir).output().unwrap();
+    assert!(
+        out.status.success(),
+        "arcdem {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn json(path: std::path::PathBuf) -> serde_json::Value {
+    serde_json::from_str(
+        &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+    .unwrap()
+}
+
 #[test]
-fn small_demo_writes_every_output() {
-    let dir = std::env::temp_dir().join(format!("arcdem-cli-{}", std::process::id()));
+fn pipeline_writes_every_output_and_resumes_exactly() {
+    let root = std::env::temp_dir().join(format!("arcdem-cli-{}", std::process::id()));
+    let pack_dir = root.join("pack");
+    let mut args = vec!["pack", "--quiet"];
+    args.extend(TINY);
+    run_ok(&args, &pack_dir);
+    for f in [
+        "config.toml",
+        "pack.json",
+        "pack.png",
+        "pack_rose.png",
+        "pack_summary.json",
+    ] {
+        assert!(pack_dir.join(f).is_file(), "pack: missing {f}");
+    }
+    let p = json(pack_dir.join("pack_summary.json"));
+    assert_eq!(p["particles"], 300);
+    assert_eq!(p["settled"], true);
+    let pack_file = format!("pack.file=\"{}\"", pack_dir.join("pack.json").display());
+    // the whole test from the saved pack, uninterrupted …
+    let full = root.join("full");
+    let mut args = vec!["run", "--quiet", "--set", &pack_file];
+    args.extend(TINY);
+    run_ok(&args, &full);
+    for f in [
+        "config.toml",
+        "specimen.json",
+        "specimen.png",
+        "specimen_rose.png",
+        "specimen_summary.json",
+        "history.csv",
+        "summary.json",
+        "curves.png",
+        "final.png",
+    ] {
+        assert!(full.join(f).is_file(), "run: missing {f}");
+    }
+    assert!(
+        !full.join("checkpoint.json").exists(),
+        "a finished run keeps no checkpoint"
+    );
+    let s = json(full.join("summary.json"));
+    for k in [
+        "peak_stress_ratio_wall",
+        "peak_friction_angle_wall_deg",
+        "axial_strain_at_peak_wall",
+        "initial_void_ratio",
+        "particles",
+        "boundary",
+        "tilt_angle_deg",
+        "confining_pressure_kpa",
+        "initial_fabric_direction_deg",
+        "initial_fabric_magnitude",
+        "wall_time_s",
+        "quasi_static",
+    ] {
+        assert!(s.get(k).is_some(), "summary.json lacks {k}");
+    }
+    let r = s["peak_stress_ratio_wall"].as_f64().unwrap();
+    let phi = s["peak_friction_angle_wall_deg"]
+        .as_f64()
+        .unwrap()
+        .to_radians();
+    assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-9);
+    assert_eq!(s["boundary"], "rigid_a");
+    let history = std::fs::read_to_string(full.join("history.csv")).unwrap();
+    let header = history.lines().next().unwrap();
+    for k in [
+        "axial_strain",
+        "volumetric_strain",
+        "sigma1_wall_kpa",
+        "sigma3_wall_kpa",
+        "stress_ratio_wall",
+        "void_ratio",
+        "coordination_number",
+        "inertial_number",
+    ] {
+        assert!(header.split(',').any(|c| c == k), "history.csv lacks {k}");
+    }
+    assert!(history.lines().count() > 15);
+    // … and the same run stopped in the middle of shearing, then resumed
+    let spec_file = format!("specimen.file=\"{}\"", full.join("specimen.json").display());
+    let steps = s["steps"].as_u64().unwrap();
+    let stop = format!("{}", steps - 3000);
+    let part = root.join("part");
+    let mut args = vec![
+        "run",
+        "--quiet",
+        "--set",
+        &spec_file,
+        "--stop-at-step",
+        &stop,
+    ];
+    args.extend(TINY);
     let out = arcdem()
-        .args(["run", "--quiet", "--out"])
-        .arg(&dir)
-        .args([
-            "--set",
-            "particles.count=60",
-            "--set",
-            "container.width_mm=16",
-            "--set",
-            "run.max_time_s=0.03",
-        ])
+        .args(&args)
+        .arg("--out")
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(part.join("checkpoint.json").is_file());
+    let out = arcdem()
+        .arg("resume")
+        .arg("--quiet")
+        .arg(&part)
         .output()
         .unwrap();
     assert!(
@@ -27,37 +162,71 @@ fn small_demo_writes_every_output() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for f in [
-        "config.toml",
-        "history.csv",
-        "particles.csv",
-        "summary.json",
-        "pack.png",
-    ] {
-        assert!(dir.join(f).is_file(), "missing {f}");
-    }
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(s["particles"], 60);
-    assert!(s["simulated_time_s"].as_f64().unwrap() > 0.0);
-    let rows = std::fs::read_to_string(dir.join("particles.csv"))
-        .unwrap()
-        .lines()
-        .count();
-    assert_eq!(rows, 61);
-    // the resolved config is itself a valid config that runs
-    let again = arcdem()
-        .args(["run", "--quiet", "--out"])
-        .arg(dir.join("again"))
-        .arg(dir.join("config.toml"))
-        .args(["--set", "run.max_time_s=0.001"])
-        .output()
-        .unwrap();
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
+    assert_eq!(
+        std::fs::read_to_string(part.join("history.csv")).unwrap(),
+        history,
+        "the resumed run differs from the uninterrupted one"
     );
+    let s2 = json(part.join("summary.json"));
+    for (k, v) in s.as_object().unwrap() {
+        if k != "wall_time_s" {
+            assert_eq!(&s2[k], v, "summary.json {k}");
+        }
+    }
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn impossible_requests_fail_before_any_physics() {
+    let dir = std::env::temp_dir().join(format!("arcdem-impossible-{}", std::process::id()));
+    for (sets, needle) in [
+        (
+            vec!["specimen.width_mm=400"],
+            "does not fit the master pack",
+        ),
+        (
+            vec!["specimen.tilt_angle_deg=45", "particles.count=1500"],
+            "does not fit the master pack",
+        ),
+        (
+            vec!["test.confining_pressure_kpa=-200"],
+            "test.confining_pressure_kpa",
+        ),
+        (vec!["test.boundary=\"flexible\""], "not implemented yet"),
+        (vec!["test.boundary=\"rigid_c\""], "test.boundary"),
+        (
+            vec!["specimen.target_void_ratio=0.05"],
+            "specimen.target_void_ratio",
+        ),
+        (
+            vec!["particles.major_axes_mm=[4.0, 0.0, 1.0]"],
+            "particles.major_axes_mm[1]",
+        ),
+    ] {
+        let mut args = vec!["run", "--quiet"];
+        for s in &sets {
+            args.push("--set");
+            args.push(s);
+        }
+        let t = std::time::Instant::now();
+        let out = arcdem()
+            .args(&args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{sets:?} ran");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{sets:?}: {err}");
+        assert!(
+            t.elapsed().as_secs_f64() < 5.0,
+            "{sets:?}: the error came late"
+        );
+        assert!(
+            !dir.join("pack.json").exists(),
+            "{sets:?}: left a pack behind"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -65,6 +234,8 @@ fn small_demo_writes_every_output() {
 fn bad_input_names_the_key() {
     for (set, needle) in [
         ("particles.count=0", "particles.count"),
+        ("test.max_axial_strain=0.9", "test.max_axial_strain"),
+        ("specimen.nonsense=1", "specimen.nonsense"),
         ("particles.colour=3", "particles.colour"),
         ("contact.friction_deg=95", "contact.friction_deg"),
         ("particles.aspect_ratio=-1", "particles.aspect_ratio"),
@@ -100,10 +271,28 @@ fn bad_input_names_the_key() {
 }
 
 #[test]
-fn config_default_round_trips_and_bench_prints_json() {
-    let out = arcdem().args(["config", "default"]).output().unwrap();
-    assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("version = 1"));
+fn presets_print_and_bench_prints_json() {
+    for preset in ["default", "paper"] {
+        let out = arcdem().args(["config", preset]).output().unwrap();
+        assert!(out.status.success());
+        let v: toml::Value = toml::from_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
+        assert_eq!(v["version"].as_integer(), Some(1));
+        for (section, key) in [
+            ("specimen", "tilt_angle_deg"),
+            ("test", "boundary"),
+            ("test", "confining_pressure_kpa"),
+            ("test", "max_axial_strain"),
+        ] {
+            assert!(
+                v[section].get(key).is_some(),
+                "{preset}: no {section}.{key}"
+            );
+        }
+    }
+    let paper =
+        String::from_utf8_lossy(&arcdem().args(["config", "paper"]).output().unwrap().stdout)
+            .to_string();
+    assert!(paper.contains("count = 30000") && paper.contains("height_mm = 240.0"));
     let out = arcdem()
         .args([
             "bench",

@@ -80,5 +80,11 @@ pub fn coordination_number(world: &World) -> f64 {
     if n == 0 {
         return 0.0;
     }
-    world.particles.contacts.iter().map(|&c| c as f64).sum::<f64>() / n as f64
+    world
+        .particles
+        .contacts
+        .iter()
+        .map(|&c| c as f64)
+        .sum::<f64>()
+        / n as f64
 }

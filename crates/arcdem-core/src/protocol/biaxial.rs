@@ -158,7 +158,9 @@ pub struct Biaxial {
 }
 
 impl Biaxial {
-    /// Set the walls for shearing and take the first record.
+    /// Set the walls for shearing. The first record is taken after the first step, so that a
+    /// specimen loaded from a file (whose last-step wall forces are not saved) records exactly
+    /// what the one still in memory would.
     pub fn start(params: BiaxialParams, world: &mut World) -> Biaxial {
         let ws = WallStresses::of(world);
         let v = params.strain_rate * ws.height;
@@ -194,7 +196,7 @@ impl Biaxial {
         world.params.damping_mode = LocalDamping::All;
         world.params.gravity = crate::Vec2::ZERO;
         set_servo_targets(world, params.pressure);
-        let mut b = Biaxial {
+        Biaxial {
             h0: ws.height,
             area0: ws.area(),
             solid_area: solid_area(world),
@@ -204,9 +206,7 @@ impl Biaxial {
             next_record: 0.0,
             done: false,
             params,
-        };
-        b.record(world);
-        b
+        }
     }
 
     /// Axial strain now.

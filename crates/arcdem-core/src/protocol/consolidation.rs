@@ -1,14 +1,19 @@
 //! Isotropic consolidation to σ3 with four servo walls (physics.md §3.1, §4.1) [P].
 //!
 //! Every wall is servo-controlled to σ3 × its current side length (PFC's servo, see
-//! [`crate::boundary::Wall`]). **Reaching the target void ratio**: the specimen is first
-//! compacted with a reduced interparticle (and wall) friction μ_c (default 0); as soon as the
-//! void ratio e = (A_walls − A_s)/A_s reaches the target, the friction is restored to
-//! μ = tan 30°, μ_w = tan 10° and the specimen re-equilibrated. If it comes to equilibrium at μ_c
-//! with e still above target + tolerance, the mix cannot reach the target at this pressure and
-//! the stage fails with the reached value. **Equilibrium**: every wall within
-//! `stress_tolerance` of σ3, unbalanced-force ratio below `unbalanced_ratio`, mean particle
-//! speed below `max_mean_speed`.
+//! [`crate::boundary::Wall`]). **Reaching the target void ratio** [P]: the void ratio at which a
+//! packing comes to rest under σ3 falls as its friction falls (for the paper's mix at 200 kPa,
+//! e ≈ 0.25 at 30° and well below 0.19 frictionless, measured). The specimen is therefore
+//! compacted in **stages of decreasing friction**: each stage runs to equilibrium at friction
+//! μ_c (walls within 4× the stress tolerance, unbalanced-force ratio within 4× its limit,
+//! particles at rest), starting from the test's μ = tan 30° and lowering μ_c by a quarter per
+//! stage down to the floor `compaction_friction` (wall friction min(μ_c, μ_w)). As soon as
+//! e ≤ target + ½ tolerance, the friction is restored to μ, μ_w and the specimen
+//! re-equilibrated; a packing already at rest under σ3 only stiffens when friction is added,
+//! so e changes little. If the floor is reached at rest with e still above target + tolerance,
+//! the mix cannot reach the target at this pressure and the stage fails with the reached value.
+//! **Equilibrium** (the end): every wall within `stress_tolerance` of σ3, unbalanced-force ratio
+//! below `unbalanced_ratio`, mean particle speed below `max_mean_speed`.
 
 use super::specimen::{set_servo_targets, solid_area, void_ratio};
 use super::StageError;
@@ -76,6 +81,12 @@ pub struct Consolidation {
     pub start_time: f64,
     /// Void ratio when the friction was restored.
     pub compaction_void_ratio: Option<f64>,
+    /// Simulated time of the compaction phase (s).
+    pub compaction_time: Option<f64>,
+    /// Friction μ_c of the current compaction stage.
+    pub friction: f64,
+    /// Compaction stages so far (friction reductions).
+    pub stages: u32,
     /// Equilibrium reached at the end.
     pub converged: bool,
 }
@@ -87,7 +98,7 @@ pub struct Equilibrium {
     pub stress_error: f64,
     /// Unbalanced-force ratio.
     pub unbalanced_ratio: f64,
-    /// Mean particle speed (m/s).
+    /// Mean speed of the particles with at least two contacts (m/s; rattlers excluded).
     pub mean_speed: f64,
     /// Void ratio.
     pub void_ratio: f64,
@@ -97,7 +108,15 @@ impl Equilibrium {
     /// Measure.
     pub fn of(world: &World, pressure: f64, solid: f64) -> Equilibrium {
         let ws = WallStresses::of(world);
-        let n = world.particles.len().max(1) as f64;
+        // rattlers (no contacts) carry no force and keep their speed: leave them out
+        let p = &world.particles;
+        let (mut sum, mut n) = (0.0, 0usize);
+        for i in 0..p.len() {
+            if p.contacts[i] >= 2 {
+                sum += p.vel[i].norm();
+                n += 1;
+            }
+        }
         Equilibrium {
             stress_error: ws
                 .wall
@@ -105,7 +124,7 @@ impl Equilibrium {
                 .map(|s| (s - pressure).abs() / pressure)
                 .fold(0.0, f64::max),
             unbalanced_ratio: world.unbalanced_force_ratio(),
-            mean_speed: world.particles.vel.iter().map(|v| v.norm()).sum::<f64>() / n,
+            mean_speed: sum / n.max(1) as f64,
             void_ratio: void_ratio(world, solid),
         }
     }
@@ -121,9 +140,9 @@ impl Consolidation {
                 max_speed: params.max_wall_speed,
             };
             w.tangential_control = AxisControl::Velocity { speed: 0.0 };
-            w.friction = params.compaction_friction;
+            w.friction = params.wall_friction;
         }
-        world.params.friction = params.compaction_friction;
+        world.params.friction = params.friction;
         world.params.local_damping = params.local_damping;
         world.params.damping_mode = LocalDamping::All;
         set_servo_targets(world, params.pressure);
@@ -132,6 +151,9 @@ impl Consolidation {
             start_time: world.time,
             phase: ConsolidationPhase::Compaction,
             compaction_void_ratio: None,
+            compaction_time: None,
+            friction: params.friction,
+            stages: 0,
             converged: false,
             params,
         }
@@ -149,11 +171,16 @@ impl Consolidation {
             && q.mean_speed < p.max_mean_speed
     }
 
-    fn restore_friction(&mut self, world: &mut World, e: f64) {
-        world.params.friction = self.params.friction;
+    fn set_friction(world: &mut World, mu: f64, mu_wall: f64) {
+        world.params.friction = mu;
         for w in &mut world.walls {
-            w.friction = self.params.wall_friction;
+            w.friction = mu_wall;
         }
+    }
+
+    fn restore_friction(&mut self, world: &mut World, e: f64) {
+        Self::set_friction(world, self.params.friction, self.params.wall_friction);
+        self.compaction_time = Some(world.time - self.start_time);
         self.compaction_void_ratio = Some(e);
         self.phase = ConsolidationPhase::Equilibration;
     }
@@ -167,27 +194,39 @@ impl Consolidation {
             }
             set_servo_targets(world, self.params.pressure);
             world.step()?;
-            if world.step_index % every != 0 {
+            if !world.step_index.is_multiple_of(every) {
                 continue;
             }
             let q = self.equilibrium(world);
             let p = self.params.clone();
             match self.phase {
                 ConsolidationPhase::Compaction => {
-                    if q.void_ratio <= p.target_void_ratio {
+                    // a stage at friction μ_c ends at (looser) equilibrium: walls within 4× the
+                    // tolerance, unbalanced-force ratio within 4× its limit, particles at rest
+                    let stage_done = q.stress_error < 4.0 * p.stress_tolerance
+                        && q.unbalanced_ratio < 4.0 * p.unbalanced_ratio
+                        && q.mean_speed < p.max_mean_speed;
+                    if q.void_ratio <= p.target_void_ratio + 0.5 * p.void_ratio_tolerance {
                         self.restore_friction(world, q.void_ratio);
-                    } else if self.balanced(&q) {
-                        if q.void_ratio <= p.target_void_ratio + p.void_ratio_tolerance {
-                            self.restore_friction(world, q.void_ratio);
-                        } else {
+                    } else if stage_done {
+                        if self.friction <= p.compaction_friction {
                             return Err(StageError::Unreachable(format!(
-                                "the specimen came to equilibrium at void ratio {:.4} with friction {:.1}° during compaction, above the target {} + {}: this mix cannot reach it at this pressure (lower specimen.compaction_friction_deg or raise specimen.target_void_ratio)",
+                                "the specimen came to equilibrium at void ratio {:.4} with friction lowered to {:.1}°, above the target {} + {}: this mix cannot reach it at this pressure (lower specimen.compaction_friction_deg or raise specimen.target_void_ratio)",
                                 q.void_ratio,
-                                p.compaction_friction.atan().to_degrees(),
+                                self.friction.atan().to_degrees(),
                                 p.target_void_ratio,
                                 p.void_ratio_tolerance
                             )));
                         }
+                        // next stage: lower the friction by a quarter (to the floor at the end)
+                        let next = 0.75 * self.friction;
+                        self.friction = if next < p.compaction_friction + 0.01 {
+                            p.compaction_friction
+                        } else {
+                            next
+                        };
+                        self.stages += 1;
+                        Self::set_friction(world, self.friction, self.friction.min(p.wall_friction));
                     }
                 }
                 ConsolidationPhase::Equilibration => {

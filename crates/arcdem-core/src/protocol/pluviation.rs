@@ -199,7 +199,7 @@ impl Pluviation {
             if self.phase == PluviationPhase::Done {
                 return Ok(());
             }
-            if world.step_index % every == 0 {
+            if world.step_index.is_multiple_of(every) {
                 self.check(world, density);
                 if self.phase == PluviationPhase::Done {
                     return Ok(());
@@ -279,7 +279,12 @@ impl Pluviation {
         let shapes = world.shapes.clone();
         let mut placed: Vec<(Vec2, f64, usize)> = Vec::new();
         // a cell grid over the band (cell ≥ largest bounding diameter + gap) for the overlap test
-        let cell = 2.0 * shapes.iter().map(|s| s.bounding_radius()).fold(0.0, f64::max) + gap;
+        let cell = 2.0
+            * shapes
+                .iter()
+                .map(|s| s.bounding_radius())
+                .fold(0.0, f64::max)
+            + gap;
         let ncx = ((p.container_width / cell).ceil() as usize).max(1);
         let ncy = ((p.curtain_height / cell).ceil() as usize).max(1);
         let mut grid: Vec<Vec<usize>> = vec![Vec::new(); ncx * ncy];

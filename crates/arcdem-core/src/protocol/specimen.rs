@@ -89,18 +89,34 @@ pub fn check_fits(region: &Rect, tilt: f64, width: f64, height: f64) -> Result<(
     Ok(())
 }
 
-/// Tilt the pack by δ and trim a `width` × `height` specimen out of `region`, into a new world
-/// with the given law and parameters and four fixed walls of friction `wall_friction`.
+/// What to cut out of a master pack (SI).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Trim {
+    /// Tilting angle δ (rad, counter-clockwise).
+    pub tilt: f64,
+    /// Specimen width W0 (m).
+    pub width: f64,
+    /// Specimen height H0 (m).
+    pub height: f64,
+    /// Friction of the four walls.
+    pub wall_friction: f64,
+}
+
+/// Tilt the pack by δ and trim a W0 × H0 specimen out of `region`, into a new world with the
+/// given law and parameters and four fixed walls.
 pub fn tilt_and_trim(
     pack: &World,
     region: &Rect,
-    tilt: f64,
-    width: f64,
-    height: f64,
+    trim: &Trim,
     law: Box<dyn ContactLaw>,
     params: WorldParams,
-    wall_friction: f64,
 ) -> Result<World, String> {
+    let Trim {
+        tilt,
+        width,
+        height,
+        wall_friction,
+    } = *trim;
     check_fits(region, tilt, width, height)?;
     let c = region.centre();
     let half = Vec2::new(0.5 * width, 0.5 * height);
@@ -136,10 +152,26 @@ pub fn tilt_and_trim(
         -extent(std::f64::consts::PI) - gap,
         -extent(-std::f64::consts::FRAC_PI_2) - gap,
     );
-    w.add_wall(Wall::new(Vec2::new(0.0, bottom), Vec2::new(0.0, 1.0), wall_friction));
-    w.add_wall(Wall::new(Vec2::new(0.0, top), Vec2::new(0.0, -1.0), wall_friction));
-    w.add_wall(Wall::new(Vec2::new(left, 0.0), Vec2::new(1.0, 0.0), wall_friction));
-    w.add_wall(Wall::new(Vec2::new(right, 0.0), Vec2::new(-1.0, 0.0), wall_friction));
+    w.add_wall(Wall::new(
+        Vec2::new(0.0, bottom),
+        Vec2::new(0.0, 1.0),
+        wall_friction,
+    ));
+    w.add_wall(Wall::new(
+        Vec2::new(0.0, top),
+        Vec2::new(0.0, -1.0),
+        wall_friction,
+    ));
+    w.add_wall(Wall::new(
+        Vec2::new(left, 0.0),
+        Vec2::new(1.0, 0.0),
+        wall_friction,
+    ));
+    w.add_wall(Wall::new(
+        Vec2::new(right, 0.0),
+        Vec2::new(-1.0, 0.0),
+        wall_friction,
+    ));
     Ok(w)
 }
 
