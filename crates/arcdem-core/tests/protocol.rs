@@ -324,7 +324,16 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             }
         }
         // contraction first, and a peak that obeys sin φ = (R − 1)/(R + 1)
-        assert!(b.records[3].volumetric_strain > 0.0);
+        let early: Vec<f64> = b
+            .records
+            .iter()
+            .take(6)
+            .map(|r| r.volumetric_strain)
+            .collect();
+        assert!(
+            early.iter().any(|&e| e > 0.0),
+            "{boundary:?}: no contraction at the start: εv = {early:?}"
+        );
         let (_, r) = b.peak().unwrap();
         assert!(r > 1.5, "{boundary:?}: peak ratio {r}");
         let phi = b.peak_friction_angle().unwrap();

@@ -179,7 +179,10 @@ fn real_main() -> Result<i32> {
             let cfg = config::Config::with_overrides(&text, &origin, &sets)?;
             if !sets.is_empty() {
                 eprintln!("resuming with changed settings ({}): the result will differ from an uninterrupted run", sets.join(", "));
-                output::write_atomic(&dir.join("config.toml"), toml::to_string_pretty(&cfg)?.as_bytes())?;
+                output::write_atomic(
+                    &dir.join("config.toml"),
+                    toml::to_string_pretty(&cfg)?.as_bytes(),
+                )?;
             }
             let goal: serde_json::Value = serde_json::from_str(
                 &std::fs::read_to_string(dir.join("job.json")).with_context(|| {

@@ -276,7 +276,8 @@ impl Pipeline {
                     // the pouring law may have changed: new stiffness, new time step
                     let law = self.pack_law();
                     world.set_law(law.build().map_err(|e| anyhow::anyhow!("{e}"))?);
-                    world.params.dt = self.cfg.run.time_step_safety * critical_dt(&world, &law, self.mix.density)?;
+                    world.params.dt = self.cfg.run.time_step_safety
+                        * critical_dt(&world, &law, self.mix.density)?;
                 }
                 let pack = self.pluviate(goal, world, pluviation)?;
                 return self.after_pack(goal, pack);

@@ -226,7 +226,11 @@ impl Consolidation {
                             next
                         };
                         self.stages += 1;
-                        Self::set_friction(world, self.friction, self.friction.min(p.wall_friction));
+                        Self::set_friction(
+                            world,
+                            self.friction,
+                            self.friction.min(p.wall_friction),
+                        );
                     }
                 }
                 ConsolidationPhase::Equilibration => {
