@@ -378,6 +378,12 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
     assert_eq!(state.particles, a.state().particles, "particles round trip");
     assert_eq!(bb.records, ba.records, "stage round trip");
     let mut b = build(&state);
+    // a world rebuilt from the file saves to the same bytes again
+    assert_eq!(
+        serde_json::to_string(&b.state()).unwrap(),
+        serde_json::to_string(&state).unwrap(),
+        "load → save changed the file"
+    );
     let mut bb = bb;
     assert_eq!(a.state_hash(), b.state_hash());
     ba.advance(&mut a, 4000).unwrap();

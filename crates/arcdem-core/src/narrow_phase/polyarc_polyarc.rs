@@ -90,6 +90,11 @@ pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry
     let mut n = 0;
     for (i, ai) in a.iter().enumerate() {
         for (j, bj) in b.iter().enumerate() {
+            // arcs whose bounding circles are apart cannot cross
+            let rb = ai.br + bj.br;
+            if (ai.bc - bj.bc).norm2() > rb * rb {
+                continue;
+            }
             arc_arc_crossings(ai, i, bj, j, &mut cr, &mut n);
         }
     }

@@ -41,6 +41,11 @@ pub struct WorldArc {
     pub e: Vec2,
     /// Angular span (rad).
     pub span: f64,
+    /// Centre of a circle containing the arc (m): the chord midpoint for spans ≤ π (the arc
+    /// then lies inside the circle on its chord, Thales), else the arc's own centre.
+    pub bc: Vec2,
+    /// Radius of that circle (m), inflated by 1e-9 r against round-off.
+    pub br: f64,
 }
 
 impl WorldArc {
@@ -62,12 +67,30 @@ impl WorldArc {
             .arcs()
             .iter()
             .zip(shape.end_normals())
-            .map(move |(a, &(s, e))| WorldArc {
-                c: pos + a.centre.rotate_cs(cos, sin),
-                r: a.radius,
-                s: s.rotate_cs(cos, sin),
-                e: e.rotate_cs(cos, sin),
-                span: a.span(),
+            .map(move |(a, &(s, e))| {
+                let (c, s, e, span) = (
+                    pos + a.centre.rotate_cs(cos, sin),
+                    s.rotate_cs(cos, sin),
+                    e.rotate_cs(cos, sin),
+                    a.span(),
+                );
+                let (bc, br) = if span <= std::f64::consts::PI {
+                    (
+                        c + (s + e) * (0.5 * a.radius),
+                        0.5 * a.radius * (s - e).norm(),
+                    )
+                } else {
+                    (c, a.radius)
+                };
+                WorldArc {
+                    c,
+                    r: a.radius,
+                    s,
+                    e,
+                    span,
+                    bc,
+                    br: br + 1e-9 * a.radius,
+                }
             })
     }
 
