@@ -252,6 +252,19 @@ impl Pipeline {
                 let _ = std::fs::remove_file(self.out.join(stale));
             }
         }
+        if resume && !ckpt_path.is_file() {
+            let finished = match goal {
+                Goal::Pack => "pack_summary.json",
+                Goal::Specimen => "specimen_summary.json",
+                Goal::Run => "summary.json",
+            };
+            if self.out.join(finished).is_file() {
+                bail!(
+                    "nothing to resume: {} has finished ({finished} is there, no checkpoint.json)",
+                    self.out.display()
+                );
+            }
+        }
         let mut pending: Option<(Stage, World)> = None;
         if resume && ckpt_path.is_file() {
             let saved: SavedWorld<CheckpointInfo> =
@@ -265,14 +278,40 @@ impl Pipeline {
             Some((Stage::Shear { specimen, biaxial }, world)) => {
                 return self.shear(goal, world, specimen, Some(biaxial));
             }
-            Some((Stage::Consolidation { consolidation }, world)) => {
+            Some((Stage::Consolidation { mut consolidation }, world)) => {
+                if self.changed {
+                    // new limits and criteria from the changed config; a stage that gave up
+                    // at its time limit goes on
+                    let s = &self.cfg.specimen;
+                    let p = &mut consolidation.params;
+                    p.max_time = s.max_time_s;
+                    p.stress_tolerance = s.stress_tolerance;
+                    p.unbalanced_ratio = s.unbalanced_ratio;
+                    p.max_mean_speed = s.max_mean_speed_mm_s * 1e-3;
+                    if consolidation.phase == ConsolidationPhase::Done && !consolidation.converged {
+                        consolidation.phase = if consolidation.compaction_void_ratio.is_some() {
+                            ConsolidationPhase::Equilibration
+                        } else {
+                            ConsolidationPhase::Compaction
+                        };
+                    }
+                }
                 return match self.consolidate(goal, world, consolidation)? {
                     Some(x) => self.after_specimen(goal, x),
                     None => Ok(self.stopped()),
                 };
             }
-            Some((Stage::Pack { pluviation }, mut world)) => {
+            Some((Stage::Pack { mut pluviation }, mut world)) => {
                 if self.changed {
+                    let k = &self.cfg.pack;
+                    let p = &mut pluviation.params;
+                    pluviation.kinetic_limit *= k.settle_kinetic_ratio / p.settle_kinetic_ratio;
+                    p.max_time = k.max_time_s;
+                    p.settle_kinetic_ratio = k.settle_kinetic_ratio;
+                    p.settle_unbalanced_ratio = k.settle_unbalanced_ratio;
+                    if pluviation.phase == PluviationPhase::Done && !pluviation.settled {
+                        pluviation.phase = PluviationPhase::Settling;
+                    }
                     // the pouring law may have changed: new stiffness, new time step
                     let law = self.pack_law();
                     world.set_law(law.build().map_err(|e| anyhow::anyhow!("{e}"))?);
@@ -502,7 +541,7 @@ impl Pipeline {
                 &law,
             )?;
             bail!(
-                "the master pack did not settle within pack.max_time_s = {} s (KE = {:.2e} J/m, unbalanced-force ratio {:.2e}); raise pack.max_time_s",
+                "the master pack did not settle within pack.max_time_s = {} s (KE = {:.2e} J/m, unbalanced-force ratio {:.2e}); continue with `arcdem resume DIR --set pack.max_time_s=…`",
                 self.cfg.pack.max_time_s,
                 world.kinetic_energy(),
                 world.unbalanced_force_ratio()
@@ -671,8 +710,16 @@ impl Pipeline {
         }
         let q = cons.equilibrium(&world);
         if !cons.converged {
+            self.save_checkpoint(
+                goal,
+                &world,
+                &Stage::Consolidation {
+                    consolidation: cons.clone(),
+                },
+                &law,
+            )?;
             bail!(
-                "consolidation did not reach equilibrium within specimen.max_time_s = {} s (void ratio {:.4}, worst wall {:.2} % off σ3, unbalanced-force ratio {:.2e}, mean speed {:.2e} mm/s); raise specimen.max_time_s or relax the criteria",
+                "consolidation did not reach equilibrium within specimen.max_time_s = {} s (void ratio {:.4}, worst wall {:.2} % off σ3, unbalanced-force ratio {:.2e}, mean speed {:.2e} mm/s); continue with `arcdem resume DIR --set specimen.max_time_s=…` or relax the criteria",
                 tmax,
                 q.void_ratio,
                 100.0 * q.stress_error,
