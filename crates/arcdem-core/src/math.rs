@@ -50,10 +50,11 @@ impl Vec2 {
     pub fn rperp(self) -> Vec2 {
         Vec2::new(self.y, -self.x)
     }
-    /// Euclidean length.
+    /// Euclidean length, √(x² + y²) (not `hypot`: libm's overflow-safe hypot cost 9 % of a
+    /// pluviation, and DEM lengths are nowhere near overflow).
     #[inline]
     pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
+        self.norm2().sqrt()
     }
     /// Squared length.
     #[inline]

@@ -319,6 +319,7 @@ fn stress_servo_holds_target_force() {
         target,
         relaxation: 0.5,
         max_speed: 0.05,
+        memory: 0.0,
     };
     for _ in 0..50_000 {
         w.step().unwrap();

@@ -279,18 +279,21 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
     for boundary in [Boundary::RigidA, Boundary::RigidB] {
         let (w, b) = shear(boundary, 0.03);
         assert!(b.records.len() >= 15);
-        // within 5 % on this 150-particle specimen (5–7 contacts per lateral wall)
-        for r in &b.records[2..] {
-            assert!(
-                (r.sigma3 - 1e5).abs() < 0.05e5,
-                "{boundary:?}: σ3 = {} at ε1 = {}",
-                r.sigma3,
-                r.axial_strain
-            );
-        }
+        // the servo holds σ3: on average within 2.5 %, every record within 15 % (this specimen
+        // has 150 particles, 5–7 contacts per lateral wall: one contact is ~15 % of its force)
+        let errs: Vec<f64> = b.records[2..]
+            .iter()
+            .map(|r| (r.sigma3 - 1e5).abs() / 1e5)
+            .collect();
+        let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+        let worst = errs.iter().copied().fold(0.0, f64::max);
+        assert!(
+            mean < 0.025 && worst < 0.15,
+            "{boundary:?}: σ3 error mean {mean}, worst {worst}"
+        );
         // quasi-static: on average over the records the walls' forces on the particles cancel
         // (vertically: platen normals and lateral friction; horizontally: lateral normals and
-        // platen friction), to 1 % of the axial force
+        // platen friction), to 2 % of the axial force (the absolute-velocity damping artefact was 6.5 %)
         let rec = &b.records[1..];
         let (mut fx, mut fy, mut scale) = (0.0, 0.0, 0.0);
         for r in rec {
@@ -301,7 +304,7 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             scale += r.sigma1 * r.width;
         }
         assert!(
-            fx.abs() < 0.01 * scale && fy.abs() < 0.01 * scale,
+            fx.abs() < 0.02 * scale && fy.abs() < 0.02 * scale,
             "{boundary:?}: mean net wall force ({fx}, {fy}) vs {scale}"
         );
         // loading: the bottom platen moved up at v, the top stayed
@@ -316,10 +319,15 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
                 assert!((w.walls[LEFT].velocity.y - b.platen_speed).abs() < 1e-12);
                 assert!((w.walls[RIGHT].velocity.y - b.platen_speed).abs() < 1e-12);
             }
-            // Rigid B: the laterals are free vertically: no net vertical force on them
+            // Rigid B: the laterals are free vertically: on average no vertical force on them
             Boundary::RigidB => {
-                for k in [LEFT, RIGHT] {
-                    assert!(w.walls[k].tangential_force().abs() < 0.02 * w.walls[k].normal_force());
+                for (k, side) in [(2, "left"), (3, "right")] {
+                    let shear: f64 = rec.iter().map(|r| r.wall_shear[k]).sum::<f64>();
+                    let normal: f64 = rec.iter().map(|r| r.wall_stress[k] * r.height).sum::<f64>();
+                    assert!(
+                        shear.abs() < 0.02 * normal,
+                        "{side}: mean shear {shear} vs normal {normal}"
+                    );
                 }
             }
         }

@@ -173,6 +173,15 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
             assert_eq!(&s2[k], v, "summary.json {k}");
         }
     }
+    // a finished folder has nothing to resume
+    let out = arcdem()
+        .arg("resume")
+        .arg("--quiet")
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing to resume"));
     std::fs::remove_dir_all(&root).ok();
 }
 

@@ -17,6 +17,12 @@
 //! with C_c Δx/Δt; leaving it out makes a damped servo wall chatter at the Nyquist frequency),
 //! and α ≤ 1 the relaxation factor; |v_n| ≤ v_max. A wall without contacts approaches at v_max. Along the tangent the
 //! "free to move" condition (zero net tangential force) is the servo v_t = α F_t /(K_t Δt).
+//!
+//! A proportional servo that has to keep moving (a lateral wall following a dilating specimen at
+//! speed v) lags its target by ΔF = v K_c Δt/α — several per cent of σ3 in a fast biaxial test.
+//! With `memory` λ > 0 a servo (normal or tangential) adds a learned feed-forward speed v_ff, updated every
+//! step as v_ff ← v_ff + λ (v − v_ff): at a steady wall speed v_ff → v and the lag vanishes
+//! (a slow integral action, time constant 1/λ steps ≫ the servo's own response of ~1/α steps).
 
 use crate::math::Vec2;
 use serde::{Deserialize, Serialize};
@@ -40,6 +46,10 @@ pub enum AxisControl {
         relaxation: f64,
         /// speed limit (m/s)
         max_speed: f64,
+        /// Rate λ (per step) at which the wall learns its mean speed as a feed-forward term
+        /// (0 = a pure proportional servo; see [`Wall::update_velocity`]).
+        #[serde(default)]
+        memory: f64,
     },
 }
 
@@ -79,6 +89,12 @@ pub struct Wall {
     /// Number of particles touching the wall.
     #[serde(skip)]
     pub contacts: usize,
+    /// Learned mean normal speed of a servo with `memory` > 0 (m/s).
+    #[serde(default)]
+    pub normal_feed_forward: f64,
+    /// Learned mean tangential speed of a servo with `memory` > 0 (m/s).
+    #[serde(default)]
+    pub tangential_feed_forward: f64,
 }
 
 impl Wall {
@@ -96,6 +112,8 @@ impl Wall {
             tangential_stiffness_sum: 0.0,
             normal_damping_sum: 0.0,
             contacts: 0,
+            normal_feed_forward: 0.0,
+            tangential_feed_forward: 0.0,
         }
     }
 
@@ -127,13 +145,20 @@ impl Wall {
                 target,
                 relaxation,
                 max_speed,
-            } => servo(
-                target - self.normal_force(),
-                self.normal_stiffness_sum + self.normal_damping_sum / dt,
-                relaxation,
-                max_speed,
-                dt,
-            ),
+                memory,
+            } => {
+                let v = (self.normal_feed_forward
+                    + servo(
+                        target - self.normal_force(),
+                        self.normal_stiffness_sum + self.normal_damping_sum / dt,
+                        relaxation,
+                        max_speed,
+                        dt,
+                    ))
+                .clamp(-max_speed, max_speed);
+                self.normal_feed_forward += memory * (v - self.normal_feed_forward);
+                v
+            }
         };
         let vt = match self.tangential_control {
             AxisControl::Velocity { speed } => speed,
@@ -141,13 +166,20 @@ impl Wall {
                 target,
                 relaxation,
                 max_speed,
-            } => servo(
-                self.tangential_force() - target,
-                self.tangential_stiffness_sum,
-                relaxation,
-                max_speed,
-                dt,
-            ),
+                memory,
+            } => {
+                let v = (self.tangential_feed_forward
+                    + servo(
+                        self.tangential_force() - target,
+                        self.tangential_stiffness_sum,
+                        relaxation,
+                        max_speed,
+                        dt,
+                    ))
+                .clamp(-max_speed, max_speed);
+                self.tangential_feed_forward += memory * (v - self.tangential_feed_forward);
+                v
+            }
         };
         self.velocity = self.normal * vn + self.tangent() * vt;
     }

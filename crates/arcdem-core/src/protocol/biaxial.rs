@@ -164,15 +164,19 @@ impl Biaxial {
     pub fn start(params: BiaxialParams, world: &mut World) -> Biaxial {
         let ws = WallStresses::of(world);
         let v = params.strain_rate * ws.height;
+        // free to move: zero net tangential force, learning the speed that takes
         let free = |max_speed: f64| AxisControl::Servo {
             target: 0.0,
             relaxation: params.relaxation,
             max_speed,
+            memory: 1e-3,
         };
+        // the laterals follow the specimen's dilation: learn that speed (no steady lag)
         let lateral = AxisControl::Servo {
             target: 0.0,
             relaxation: params.relaxation,
             max_speed: 2.0 * v,
+            memory: 1e-3,
         };
         let w = &mut world.walls;
         w[BOTTOM].normal_control = AxisControl::Velocity { speed: v };

@@ -138,6 +138,7 @@ impl Consolidation {
                 target: 0.0,
                 relaxation: params.relaxation,
                 max_speed: params.max_wall_speed,
+                memory: 0.0,
             };
             w.tangential_control = AxisControl::Velocity { speed: 0.0 };
             w.friction = params.wall_friction;
