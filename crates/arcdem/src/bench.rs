@@ -1,9 +1,9 @@
 //! `arcdem bench`: the standard workloads of shared/bench/README.md.
 //! DISC10K: 10 000 discs (sphere masses, as LAMMPS gives them in 2D), linear spring–dashpot,
 //! μ = 0.5, dt = 1 µs, gravity, four walls, from the settled pack shipped in `data/`.
-//! OVAL10K: 10 000 ovals of the paper's mix, overlap-area law, friction 30°/10°, gravity, in a
-//! 0.12 m wide box, deposited by the demo's shelf placement (seeded) — see the README for how
-//! far that is from a settled pack.
+//! OVAL10K: a saved dense pack of about 10 000 ovals of the paper's mix (`--from`, e.g. the
+//! consolidated specimen.json of `arcdem specimen --preset paper`), stepped as saved: its own
+//! law, time step, walls and servo controls.
 use crate::files::SavedWorld;
 use anyhow::{bail, Context, Result};
 use arcdem_core::boundary::Wall;
