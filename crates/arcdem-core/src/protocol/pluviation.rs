@@ -1,15 +1,16 @@
 //! Pluviation of a master pack (physics.md §6.1, Tong et al. 2013 §2.2) [P].
 //!
 //! Particles rain into a container (floor at y = 0, walls at x = 0 and x = W_c, no lid) under
-//! gravity, block by block. Each block is a **curtain**: particles of the shuffled mix placed at
-//! random, without overlap, with random orientation θ ~ U(−s/2, s/2) (s = π: uniform), in a
-//! band of height B just above the deposit, until they cover the curtain solid fraction φ_c of
-//! the band. A particle whose lowest point is h above the deposit surface y_s starts with the
-//! free-fall speed v = √(2g(H_f − h)) (0 if h ≥ H_f): it lands at √(2gH_f), exactly as if
-//! dropped from the **drop height** H_f. A new block follows every T_b = B/√(2g max(H_f, B)),
-//! and never overlaps particles still in the air. The deposition intensity (solid area per
-//! second and metre of width) is therefore ≈ φ_c √(2gH_f); low intensity and larger H_f give
-//! denser deposits. Long axes come to rest preferentially horizontal: the bedding plane.
+//! gravity, curtain by curtain. Each **curtain** is a band of height B just above the deposit
+//! surface y_s, filled with particles of the shuffled mix at random positions without overlap
+//! and with random orientations θ ~ U(−s/2, s/2) (s = π: uniform), up to the curtain solid
+//! fraction φ_c of the band. Every particle starts downwards at v0 = √(2gH_f), the speed of a
+//! fall from the **drop height** H_f, so it lands at between √(2gH_f) (bottom of the band) and
+//! √(2g(H_f + B)) (top). The next curtain goes in once the previous one has landed (no particle
+//! in the air above y_s + a tenth of the smallest size) and at least T_b = B/√(2g max(H_f, B))
+//! later. The deposition intensity (solid area per second and metre of width) is therefore
+//! about φ_c B / (time for a curtain to land); low intensity and larger H_f give denser
+//! deposits. Long axes come to rest preferentially horizontal: the bedding plane.
 //!
 //! Contacts during pluviation may be softer than in the test (`stiffness_scale` of the law,
 //! with a larger time step): the self-weight stresses of a 0.3 m pack are ≤ 20 kPa, ten times
@@ -213,7 +214,7 @@ impl Pluviation {
     fn check(&mut self, world: &mut World, density: f64) {
         match self.phase {
             PluviationPhase::Raining => {
-                if world.time + 1e-12 >= self.next_block_time {
+                if world.time + 1e-12 >= self.next_block_time && Self::band_clear(world) {
                     self.insert_block(world, density);
                     if self.inserted == self.sequence.len() {
                         self.phase = PluviationPhase::Settling;
@@ -247,6 +248,20 @@ impl Pluviation {
         p.curtain_height / (2.0 * GRAVITY * p.drop_height.max(p.curtain_height)).sqrt()
     }
 
+    /// True when no particle is still in the air above the deposit: the previous curtain has
+    /// landed (an airborne particle's top is within a tenth of the smallest size of the surface).
+    fn band_clear(world: &World) -> bool {
+        let surface = Self::surface(world);
+        let p = &world.particles;
+        let dmin = (0..p.len())
+            .map(|i| 2.0 * world.bounding_radius(i))
+            .fold(f64::INFINITY, f64::min);
+        let gap = 0.1 * dmin;
+        (0..p.len())
+            .filter(|&i| p.contacts[i] == 0)
+            .all(|i| p.pos[i].y + world.bounding_radius(i) <= surface + gap)
+    }
+
     /// Top of the deposit: the highest point of a particle in contact (0 = the floor).
     pub fn surface(world: &World) -> f64 {
         let p = &world.particles;
@@ -269,6 +284,7 @@ impl Pluviation {
             .map(|s| 2.0 * s.bounding_radius())
             .fold(f64::MAX, f64::min);
         let gap = 0.1 * dmin;
+        // the band starts just above the deposit (never on top of particles still in the air)
         let y0 = (surface + gap).max(top_all + gap);
         let y1 = y0 + p.curtain_height;
         let target = p.curtain_solid_fraction * p.container_width * p.curtain_height;
@@ -320,13 +336,12 @@ impl Pluviation {
                     })
                 });
                 if free {
-                    ok = Some((x, th, down));
+                    ok = Some((x, th));
                     break;
                 }
             }
-            let Some((x, th, down)) = ok else { break };
-            let h = x.y - down - surface;
-            let v = (2.0 * GRAVITY * (p.drop_height - h).max(0.0)).sqrt();
+            let Some((x, th)) = ok else { break };
+            let v = (2.0 * GRAVITY * p.drop_height).sqrt();
             let id = world.add_particle(c, x, th, density);
             world.particles.vel[id] = Vec2::new(0.0, -v);
             let (cx, cy) = cell_of(x);
