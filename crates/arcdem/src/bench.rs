@@ -27,6 +27,17 @@ pub struct BenchResult {
     pub contacts_per_particle: f64,
     pub wall_time_s: f64,
     pub neighbour_rebuilds: u64,
+    /// Peak resident memory of the process (VmHWM, Linux) divided by the particle count (bytes);
+    /// null where /proc is not available. Includes the program and the loaded input file.
+    pub peak_memory_bytes_per_particle: Option<f64>,
+}
+
+/// Peak resident set size of this process (bytes), from /proc/self/status (Linux).
+fn peak_rss() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
 }
 
 pub fn disc10k() -> Result<World> {
@@ -135,6 +146,7 @@ pub fn run(
             contacts_per_particle: contacts as f64 / n as f64,
             wall_time_s: wall,
             neighbour_rebuilds: w.neighbours.builds - builds0,
+            peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
         })
     })
 }
