@@ -116,24 +116,22 @@ impl ParticleMix {
     /// Number-weighted mean particle size d̄ (m): the mean of 2 × bounding radius, i.e. of the
     /// major axes for ovals (2 mm for the paper's mix). Used in the inertial number.
     pub fn mean_size(&self) -> Result<f64, ShapeError> {
-        let shapes = self.shapes()?;
-        let total: f64 = self.classes.iter().map(|c| c.number_ratio).sum();
-        Ok(shapes
-            .iter()
-            .zip(&self.classes)
-            .map(|(s, c)| 2.0 * s.bounding_radius() * c.number_ratio)
-            .sum::<f64>()
-            / total)
+        self.number_mean(|s| 2.0 * s.bounding_radius())
     }
 
     /// Number-weighted mean particle area (m²).
     pub fn mean_area(&self) -> Result<f64, ShapeError> {
+        self.number_mean(Polyarc::area)
+    }
+
+    /// Σ ratio_k f(shape_k) / Σ ratio_k.
+    fn number_mean(&self, f: impl Fn(&Polyarc) -> f64) -> Result<f64, ShapeError> {
         let shapes = self.shapes()?;
         let total: f64 = self.classes.iter().map(|c| c.number_ratio).sum();
         Ok(shapes
             .iter()
             .zip(&self.classes)
-            .map(|(s, c)| s.area() * c.number_ratio)
+            .map(|(s, c)| f(s) * c.number_ratio)
             .sum::<f64>()
             / total)
     }
