@@ -114,7 +114,7 @@ pub struct SpecimenConfig {
     pub target_void_ratio: f64,
     /// Accepted deviation from the target void ratio.
     pub void_ratio_tolerance: f64,
-    /// Interparticle friction during compaction (degrees); restored afterwards.
+    /// Lowest interparticle friction of the staged compaction (degrees); restored afterwards.
     pub compaction_friction_deg: f64,
     /// Equilibrium: every wall within this relative error of σ3 …
     pub stress_tolerance: f64,
