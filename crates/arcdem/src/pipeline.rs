@@ -315,8 +315,7 @@ impl Pipeline {
                     // the pouring law may have changed: new stiffness, new time step
                     let law = self.pack_law();
                     world.set_law(law.build().map_err(|e| anyhow::anyhow!("{e}"))?);
-                    world.params.dt = self.cfg.run.time_step_safety
-                        * critical_dt(&world, &law, self.mix.density)?;
+                    world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&law)?;
                 }
                 let pack = self.pluviate(goal, world, pluviation)?;
                 return self.after_pack(goal, pack);
@@ -441,12 +440,10 @@ impl Pipeline {
         Ok(true)
     }
 
-    fn skin(&self) -> f64 {
-        let shapes = self.mix.shapes().expect("validated");
-        0.1 * shapes
-            .iter()
-            .flat_map(|s| s.arcs().iter().map(|a| a.radius))
-            .fold(f64::MAX, f64::min)
+    fn critical_dt(&self, law: &LawSpec) -> Result<f64> {
+        self.mix
+            .critical_time_step(law)
+            .map_err(|e| anyhow::anyhow!("contact law: {e}"))
     }
 
     fn start_pluviation(&self) -> Result<(Pluviation, World)> {
@@ -609,7 +606,7 @@ impl Pipeline {
             local_damping: self.cfg.run.local_damping,
             damping_mode: LocalDamping::All,
             friction: self.cfg.contact.friction_deg.to_radians().tan(),
-            skin: self.skin(),
+            skin: self.mix.skin().expect("validated"),
             max_overlap_ratio: 0.5,
             damping_frame: Default::default(),
         }
@@ -644,7 +641,7 @@ impl Pipeline {
         )
         .map_err(|e| anyhow::anyhow!("specimen: {e}"))?;
         // the test's time step, from the test's (stiffer) law
-        params.dt = c.run.time_step_safety * critical_dt(pack, &self.law, self.mix.density)?;
+        params.dt = c.run.time_step_safety * self.critical_dt(&self.law)?;
         world.params.dt = params.dt;
         let cp = ConsolidationParams {
             pressure: c.test.confining_pressure_kpa * 1e3,
@@ -930,19 +927,6 @@ impl Pipeline {
         let _ = std::fs::remove_file(out.join(CHECKPOINT));
         Ok(Outcome::Run(summary))
     }
-}
-
-/// The critical time step of one particle of each class under `law` (the densest case).
-fn critical_dt(world: &World, law: &LawSpec, density: f64) -> Result<f64> {
-    let mut probe = World::new(
-        world.shapes.clone(),
-        law.build().map_err(|e| anyhow::anyhow!("{e}"))?,
-        world.params.clone(),
-    );
-    for k in 0..world.shapes.len() {
-        probe.add_particle(k, Vec2::new(k as f64, 0.0), 0.0, density);
-    }
-    Ok(probe.critical_time_step(0.01))
 }
 
 /// history.csv: one row per record; units in the column names.

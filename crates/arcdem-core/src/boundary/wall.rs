@@ -139,54 +139,52 @@ impl Wall {
 
     /// Set the velocity from the controls, given the last step's forces and stiffness sums.
     pub fn update_velocity(&mut self, dt: f64) {
-        let vn = match self.normal_control {
-            AxisControl::Velocity { speed } => speed,
-            AxisControl::Servo {
-                target,
-                relaxation,
-                max_speed,
-                memory,
-            } => {
-                let v = (self.normal_feed_forward
-                    + servo(
-                        target - self.normal_force(),
-                        self.normal_stiffness_sum + self.normal_damping_sum / dt,
-                        relaxation,
-                        max_speed,
-                        dt,
-                    ))
-                .clamp(-max_speed, max_speed);
-                self.normal_feed_forward += memory * (v - self.normal_feed_forward);
-                v
-            }
-        };
-        let vt = match self.tangential_control {
-            AxisControl::Velocity { speed } => speed,
-            AxisControl::Servo {
-                target,
-                relaxation,
-                max_speed,
-                memory,
-            } => {
-                let v = (self.tangential_feed_forward
-                    + servo(
-                        self.tangential_force() - target,
-                        self.tangential_stiffness_sum,
-                        relaxation,
-                        max_speed,
-                        dt,
-                    ))
-                .clamp(-max_speed, max_speed);
-                self.tangential_feed_forward += memory * (v - self.tangential_feed_forward);
-                v
-            }
-        };
+        let (fn_, ft) = (self.normal_force(), self.tangential_force());
+        let vn = axis_velocity(
+            self.normal_control,
+            |target| target - fn_,
+            self.normal_stiffness_sum + self.normal_damping_sum / dt,
+            &mut self.normal_feed_forward,
+            dt,
+        );
+        let vt = axis_velocity(
+            self.tangential_control,
+            |target| ft - target,
+            self.tangential_stiffness_sum,
+            &mut self.tangential_feed_forward,
+            dt,
+        );
         self.velocity = self.normal * vn + self.tangent() * vt;
     }
 
     /// Move by velocity × dt.
     pub fn advance(&mut self, dt: f64) {
         self.point += self.velocity * dt;
+    }
+}
+
+/// The speed along one axis: prescribed, or the servo on `error(target)` with stiffness K plus
+/// the learned feed-forward `ff` (updated in place when `memory` > 0).
+fn axis_velocity(
+    control: AxisControl,
+    error: impl Fn(f64) -> f64,
+    stiffness: f64,
+    ff: &mut f64,
+    dt: f64,
+) -> f64 {
+    match control {
+        AxisControl::Velocity { speed } => speed,
+        AxisControl::Servo {
+            target,
+            relaxation,
+            max_speed,
+            memory,
+        } => {
+            let v = (*ff + servo(error(target), stiffness, relaxation, max_speed, dt))
+                .clamp(-max_speed, max_speed);
+            *ff += memory * (v - *ff);
+            v
+        }
     }
 }
 

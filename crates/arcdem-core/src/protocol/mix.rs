@@ -4,7 +4,9 @@
 //! 4, 2 and 1 mm (full lengths) in the number ratio 1:1:2, steel (7 800 kg/m³):
 //! [`ParticleMix::paper`].
 
+use crate::contact::law::LawSpec;
 use crate::shape::{EndArc, Polyarc, ShapeError, ShapeSpec};
+use crate::{Vec2, World, WorldParams};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -122,6 +124,29 @@ impl ParticleMix {
     /// Number-weighted mean particle area (m²).
     pub fn mean_area(&self) -> Result<f64, ShapeError> {
         self.number_mean(Polyarc::area)
+    }
+
+    /// Verlet skin for this mix: a tenth of its smallest arc radius (that radius taken as at
+    /// least 1 µm) (m).
+    pub fn skin(&self) -> Result<f64, ShapeError> {
+        let smallest = self
+            .shapes()?
+            .iter()
+            .flat_map(|s| s.arcs().iter().map(|a| a.radius))
+            .fold(f64::MAX, f64::min);
+        Ok(0.1 * smallest.max(1e-6))
+    }
+
+    /// Critical time step (s) of the densest case, one particle of each class under `law`
+    /// ([`World::critical_time_step`] at a 1 % reference overlap); multiply by β.
+    pub fn critical_time_step(&self, law: &LawSpec) -> Result<f64, String> {
+        let shapes = self.shapes().map_err(|e| e.to_string())?;
+        let n = shapes.len();
+        let mut probe = World::new(shapes, law.build()?, WorldParams::default());
+        for k in 0..n {
+            probe.add_particle(k, Vec2::new(k as f64, 0.0), 0.0, self.density);
+        }
+        Ok(probe.critical_time_step(0.01))
     }
 
     /// Σ ratio_k f(shape_k) / Σ ratio_k.

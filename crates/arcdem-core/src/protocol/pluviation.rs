@@ -136,12 +136,7 @@ impl Pluviation {
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
         let sequence = mix.sequence(p.count, &mut rng);
-        let skin = 0.1
-            * shapes
-                .iter()
-                .flat_map(|s| s.arcs().iter().map(|a| a.radius))
-                .fold(f64::MAX, f64::min)
-                .max(1e-6);
+        let skin = mix.skin().map_err(|e| e.to_string())?;
         let wp = WorldParams {
             gravity: Vec2::new(0.0, -GRAVITY),
             dt: 1.0,
@@ -162,12 +157,7 @@ impl Pluviation {
             Vec2::new(-1.0, 0.0),
             p.wall_friction,
         ));
-        // the time step of the densest case: one particle of each class
-        let mut probe = World::new(world.shapes.clone(), law.build()?, world.params.clone());
-        for k in 0..world.shapes.len() {
-            probe.add_particle(k, Vec2::new(k as f64, 0.0), 0.0, mix.density);
-        }
-        world.params.dt = time_step_safety * probe.critical_time_step(0.01);
+        world.params.dt = time_step_safety * mix.critical_time_step(law)?;
         let kinetic_limit = p.settle_kinetic_ratio * mean_mass * GRAVITY * mean_size;
         Ok((
             Pluviation {
