@@ -772,8 +772,7 @@ impl Pipeline {
             &self.out.join("specimen_summary.json"),
             serde_json::to_string_pretty(&info)?.as_bytes(),
         )?;
-        let w = &world.walls;
-        let bounds = [w[2].point.x, w[0].point.y, w[3].point.x, w[1].point.y];
+        let bounds = wall_box(&world);
         plots::draw_world(
             &world,
             bounds,
@@ -913,10 +912,9 @@ impl Pipeline {
             ),
             &out.join("curves.png"),
         )?;
-        let w = &world.walls;
         plots::draw_world(
             &world,
-            [w[2].point.x, w[0].point.y, w[3].point.x, w[1].point.y],
+            wall_box(&world),
             Colouring::Orientation,
             &format!(
                 "after shearing to ε1 = {:.1} %",
@@ -927,6 +925,18 @@ impl Pipeline {
         let _ = std::fs::remove_file(out.join(CHECKPOINT));
         Ok(Outcome::Run(summary))
     }
+}
+
+/// The box [x0, y0, x1, y1] (m) enclosed by a specimen's four walls, for pictures.
+fn wall_box(world: &World) -> [f64; 4] {
+    use arcdem_core::measure::{BOTTOM, LEFT, RIGHT, TOP};
+    let w = &world.walls;
+    [
+        w[LEFT].point.x,
+        w[BOTTOM].point.y,
+        w[RIGHT].point.x,
+        w[TOP].point.y,
+    ]
 }
 
 /// history.csv: one row per record; units in the column names.
