@@ -588,27 +588,44 @@ impl World {
     }
 
     fn particle_contacts(&mut self) {
-        let pairs = &self.neighbours.pairs;
+        let mut contacts = std::mem::take(&mut self.contacts);
+        let mut history = std::mem::take(&mut self.history);
         let this = &*self;
-        let law = self.law.as_ref();
+        let pairs = &this.neighbours.pairs;
+        let law = this.law.as_ref();
         let disc_fast = !law.needs_area();
-        let results: Vec<(ContactRecord, f64, f64)> = pairs
-            .par_iter()
-            .zip(self.history.par_iter())
+        // each pair writes its own record and history slot; the worst depth ratio is a max,
+        // which does not depend on the order of reduction (ties go to the lower pair slot)
+        let worst = contacts
+            .par_iter_mut()
+            .zip(history.par_iter_mut())
+            .zip(pairs.par_iter())
             .with_min_len(MIN_CHUNK)
-            .map(|(pr, &hist)| {
-                this.pair_contact(pr[0] as usize, pr[1] as usize, hist, law, disc_fast)
+            .enumerate()
+            .map(|(k, ((rec, hist), pr))| {
+                let (r, h, ratio) =
+                    this.pair_contact(pr[0] as usize, pr[1] as usize, *hist, law, disc_fast);
+                *rec = r;
+                *hist = h;
+                (ratio, k)
             })
-            .collect();
-        let mut worst = (0.0, 0usize);
-        for (k, (rec, h, ratio)) in results.into_iter().enumerate() {
-            self.contacts[k] = rec;
-            self.history[k] = h;
-            if ratio > worst.0 {
-                worst = (ratio, self.neighbours.pairs[k][0] as usize);
-            }
-        }
-        self.max_depth_ratio = worst;
+            .reduce(
+                || (0.0, usize::MAX),
+                |x, y| {
+                    if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
+                        y
+                    } else {
+                        x
+                    }
+                },
+            );
+        self.contacts = contacts;
+        self.history = history;
+        self.max_depth_ratio = if worst.1 == usize::MAX || worst.0 <= 0.0 {
+            (0.0, 0)
+        } else {
+            (worst.0, self.neighbours.pairs[worst.1][0] as usize)
+        };
     }
 
     /// One pair: geometry, relative motion, law. Returns (record, new history, depth ratio).
@@ -689,16 +706,21 @@ impl World {
         if nw == 0 {
             return;
         }
+        let mut wall_contacts = std::mem::take(&mut self.wall_contacts);
+        let mut wall_history = std::mem::take(&mut self.wall_history);
         let this = &*self;
-        let results: Vec<(WallContact, f64)> = (0..n * nw)
-            .into_par_iter()
-            .with_min_len(MIN_CHUNK)
-            .map(|k| this.wall_contact(k / nw, k % nw, this.wall_history[k]))
-            .collect();
-        for (k, (wc, h)) in results.into_iter().enumerate() {
-            self.wall_contacts[k] = wc;
-            self.wall_history[k] = h;
-        }
+        wall_contacts
+            .par_chunks_mut(nw)
+            .zip(wall_history.par_chunks_mut(nw))
+            .with_min_len(MIN_CHUNK / nw.max(1))
+            .enumerate()
+            .for_each(|(i, (wcs, hs))| {
+                for (w, (wc, h)) in wcs.iter_mut().zip(hs.iter_mut()).enumerate() {
+                    (*wc, *h) = this.wall_contact(i, w, *h);
+                }
+            });
+        self.wall_contacts = wall_contacts;
+        self.wall_history = wall_history;
         // resultant and stiffness sums per wall, summed in particle order
         for w in 0..nw {
             let (mut f, mut kn, mut kt, mut cn, mut c) = (Vec2::ZERO, 0.0, 0.0, 0.0, 0);
@@ -882,19 +904,22 @@ impl World {
                 what,
             });
         }
-        for (w, wall) in self.walls.iter().enumerate() {
-            if let Some(i) = p
-                .pos
-                .par_iter()
-                .with_min_len(MIN_CHUNK)
-                .position_first(|x| wall.distance(*x) < 0.0)
-            {
-                return Err(SimError::Escaped {
-                    step,
-                    particle: i,
-                    wall: w,
-                });
-            }
+        let walls = &self.walls;
+        if let Some(i) = p
+            .pos
+            .par_iter()
+            .with_min_len(MIN_CHUNK)
+            .position_first(|x| walls.iter().any(|w| w.distance(*x) < 0.0))
+        {
+            let w = walls
+                .iter()
+                .position(|w| w.distance(p.pos[i]) < 0.0)
+                .unwrap_or(0);
+            return Err(SimError::Escaped {
+                step,
+                particle: i,
+                wall: w,
+            });
         }
         if self.max_depth_ratio.0 > self.params.max_overlap_ratio {
             return Err(SimError::RunawayOverlap {

@@ -56,11 +56,13 @@ fn arc_arc_crossings(
                 a: OutlinePoint {
                     arc: ia,
                     t: ai.param(ua),
+                    u: ua,
                     p,
                 },
                 b: OutlinePoint {
                     arc: ib,
                     t: bj.param(ub),
+                    u: ub,
                     p,
                 },
                 entering,
@@ -78,11 +80,13 @@ pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry
         a: OutlinePoint {
             arc: 0,
             t: 0.0,
+            u: Vec2::ZERO,
             p: Vec2::ZERO,
         },
         b: OutlinePoint {
             arc: 0,
             t: 0.0,
+            u: Vec2::ZERO,
             p: Vec2::ZERO,
         },
         entering: false,

@@ -13,6 +13,7 @@ pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometr
         OutlinePoint {
             arc: 0,
             t: 0.0,
+            u: Vec2::ZERO,
             p: Vec2::ZERO,
         },
         false,
@@ -38,6 +39,7 @@ pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometr
                     OutlinePoint {
                         arc: k,
                         t: arc.param(u),
+                        u,
                         p: arc.c + rel,
                     },
                     entering,

@@ -118,23 +118,32 @@ impl WorldArc {
         self.c.dot(u) + self.r
     }
 
-    /// Position of unit direction `u` along the arc: the angle from the start normal, in
-    /// [0, span] (round-off just before the start maps to 0).
+    /// Position of unit direction `u` along the arc, as a sort key that increases
+    /// monotonically with the angle from the start normal (a "diamond angle" in [0, 4) for
+    /// [0, 2π), no trigonometry); directions just outside the arc by round-off map to its ends.
     #[inline]
     pub fn param(&self, u: Vec2) -> f64 {
-        let mut t = self.s.cross(u).atan2(self.s.dot(u));
-        if t < 0.0 {
-            t += TAU;
+        let t = diamond_angle(self.s.dot(u), self.s.cross(u));
+        if self.is_full() {
+            return t;
         }
-        if t > self.span && !self.is_full() {
+        let end = self.end_key();
+        if t > end {
             // In range by construction: only round-off can put it here.
-            if t - self.span < TAU - t {
-                t = self.span;
+            if t - end < 4.0 - t {
+                end
             } else {
-                t = 0.0;
+                0.0
             }
+        } else {
+            t
         }
-        t
+    }
+
+    /// The key of the arc's end normal (see [`WorldArc::param`]).
+    #[inline]
+    fn end_key(&self) -> f64 {
+        diamond_angle(self.s.dot(self.e), self.s.cross(self.e))
     }
 
     /// Point where the arc starts.
@@ -149,11 +158,33 @@ impl WorldArc {
     }
 }
 
-/// A point on a body's outline: which arc, where along it, and the point.
+/// A monotone stand-in for atan2(y, x) mapped to [0, 2π): the "diamond angle" in [0, 4).
+#[inline]
+fn diamond_angle(x: f64, y: f64) -> f64 {
+    if y >= 0.0 {
+        if x >= 0.0 {
+            if x + y > 0.0 {
+                y / (x + y)
+            } else {
+                0.0
+            }
+        } else {
+            1.0 - x / (y - x)
+        }
+    } else if x < 0.0 {
+        2.0 - y / (-x - y)
+    } else {
+        3.0 + x / (x - y)
+    }
+}
+
+/// A point on a body's outline: which arc, where along it (the sort key of
+/// [`WorldArc::param`]), the outward unit normal there, and the point.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct OutlinePoint {
     pub arc: usize,
     pub t: f64,
+    pub u: Vec2,
     pub p: Vec2,
 }
 
@@ -200,24 +231,34 @@ impl Region {
         }
     }
 
-    /// Add the circular segment between the chord q0q1 and the arc from param t0 to t1 (CCW).
-    fn segment(&mut self, arc: &WorldArc, t0: f64, t1: f64, far_side: bool) {
-        let mut theta = t1 - t0;
+    /// Add the circular segment between the chord q0q1 and the arc piece from unit normal u0 to
+    /// u1 (CCW, within the arc). One atan2 for the angle θ; the half-angle from the chord
+    /// lengths |u1 − u0| = 2 sin(θ/2) and |u1 + u0| = 2 |cos(θ/2)|.
+    fn segment(&mut self, arc: &WorldArc, u0: Vec2, u1: Vec2, far_side: bool) {
+        let mut theta = u0.cross(u1).atan2(u0.dot(u1));
         if theta < 0.0 {
             theta += TAU;
         }
-        let u0 = arc.s.rotate(t0);
+        if theta > arc.span && !arc.is_full() {
+            // a piece of the arc spans at most the arc: only round-off can put it here
+            theta = if theta - arc.span < TAU - theta {
+                arc.span
+            } else {
+                0.0
+            };
+        }
         let q0 = arc.c + u0 * arc.r - self.origin;
-        let u1 = u0.rotate(theta);
         let q1 = arc.c + u1 * arc.r - self.origin;
-        // support of this piece along dir (or −dir)
+        // support of this piece along dir (or −dir): an end, or the arc's extreme point when
+        // the direction lies within the piece's normal range
         let d = if far_side { self.dir } else { -self.dir };
         let mut best = q0.dot(d).max(q1.dot(d));
-        let mut phi = u0.cross(d).atan2(u0.dot(d));
-        if phi < 0.0 {
-            phi += TAU;
-        }
-        if phi <= theta {
+        let inside = if theta <= std::f64::consts::PI {
+            u0.cross(d) >= 0.0 && d.cross(u1) >= 0.0
+        } else {
+            !(u1.cross(d) > 0.0 && d.cross(u0) > 0.0)
+        };
+        if inside && theta > 0.0 {
             best = best.max((arc.c - self.origin).dot(d) + arc.r);
         }
         if far_side {
@@ -230,9 +271,15 @@ impl Region {
         }
         let tms = theta_minus_sin(theta);
         let area = 0.5 * arc.r * arc.r * tms;
-        let half = 0.5 * theta;
-        let dist = 4.0 * arc.r * half.sin().powi(3) / (3.0 * tms);
-        let centroid = arc.c - self.origin + u0.rotate(half) * dist;
+        let sin_half = 0.5 * (u1 - u0).norm();
+        let cos_half = if theta <= std::f64::consts::PI {
+            0.5 * (u1 + u0).norm()
+        } else {
+            -0.5 * (u1 + u0).norm()
+        };
+        let bisector = u0 * cos_half + u0.perp() * sin_half;
+        let dist = 4.0 * arc.r * sin_half.powi(3) / (3.0 * tms);
+        let centroid = arc.c - self.origin + bisector * dist;
         self.seg_area += area;
         self.seg_moment += centroid * area;
     }
@@ -249,21 +296,21 @@ impl Region {
         let n = arcs.len();
         self.vertex(from.p);
         if from.arc == to.arc && (arcs[from.arc].is_full() || to.t >= from.t) {
-            self.segment(&arcs[from.arc], from.t, to.t, far_side);
+            self.segment(&arcs[from.arc], from.u, to.u, far_side);
             return;
         }
         let a0 = &arcs[from.arc];
-        self.segment(a0, from.t, a0.span, far_side);
+        self.segment(a0, from.u, a0.e, far_side);
         let mut k = (from.arc + 1) % n;
         let mut guard = 0;
         while k != to.arc && guard <= n {
             self.vertex(arcs[k].start_point());
-            self.segment(&arcs[k], 0.0, arcs[k].span, far_side);
+            self.segment(&arcs[k], arcs[k].s, arcs[k].e, far_side);
             k = (k + 1) % n;
             guard += 1;
         }
         self.vertex(arcs[to.arc].start_point());
-        self.segment(&arcs[to.arc], 0.0, to.t, far_side);
+        self.segment(&arcs[to.arc], arcs[to.arc].s, to.u, far_side);
     }
 
     /// Close the region and return (area, centroid in world coordinates).

@@ -189,7 +189,9 @@ impl Biaxial {
             let up = if k == LEFT { v } else { -v };
             w[k].tangential_control = match params.boundary {
                 Boundary::RigidA => AxisControl::Velocity { speed: up },
-                Boundary::RigidB => free(v),
+                // free laterals may move faster than the platen, so that the speed limit
+                // never holds a shear force on them
+                Boundary::RigidB => free(4.0 * v),
             };
         }
         for wall in w.iter_mut() {

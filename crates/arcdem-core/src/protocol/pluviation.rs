@@ -6,9 +6,11 @@
 //! and with random orientations θ ~ U(−s/2, s/2) (s = π: uniform), up to the curtain solid
 //! fraction φ_c of the band. Every particle starts downwards at v0 = √(2gH_f), the speed of a
 //! fall from the **drop height** H_f, so it lands at between √(2gH_f) (bottom of the band) and
-//! √(2g(H_f + B)) (top). The next curtain goes in once the previous one has landed (no particle
-//! in the air above y_s + a tenth of the smallest size) and at least T_b = B/√(2g max(H_f, B))
-//! later. The deposition intensity (solid area per second and metre of width) is therefore
+//! √(2g(H_f + B)) (top). The next curtain goes in once the previous one has come down (no
+//! particle without contacts higher than B/2 above the deposit surface y_s) and at least
+//! T_b = B/√(2g max(H_f, B)) later; the new band starts above every particle, so curtains never
+//! stack, and grains still bouncing off the surface (a rebound at e ≈ 0.4 rises a few mm) do
+//! not hold up the rain. The deposition intensity (solid area per second and metre of width) is therefore
 //! about φ_c B / (time for a curtain to land); low intensity and larger H_f give denser
 //! deposits. Long axes come to rest preferentially horizontal: the bedding plane.
 //!
@@ -204,7 +206,7 @@ impl Pluviation {
     fn check(&mut self, world: &mut World, density: f64) {
         match self.phase {
             PluviationPhase::Raining => {
-                if world.time + 1e-12 >= self.next_block_time && Self::band_clear(world) {
+                if world.time + 1e-12 >= self.next_block_time && self.band_clear(world) {
                     self.insert_block(world, density);
                     if self.inserted == self.sequence.len() {
                         self.phase = PluviationPhase::Settling;
@@ -238,15 +240,12 @@ impl Pluviation {
         p.curtain_height / (2.0 * GRAVITY * p.drop_height.max(p.curtain_height)).sqrt()
     }
 
-    /// True when no particle is still in the air above the deposit: the previous curtain has
-    /// landed (an airborne particle's top is within a tenth of the smallest size of the surface).
-    fn band_clear(world: &World) -> bool {
+    /// True when the previous curtain has come down: no particle without contacts has its top
+    /// more than half a band height above the deposit surface.
+    fn band_clear(&self, world: &World) -> bool {
         let surface = Self::surface(world);
         let p = &world.particles;
-        let dmin = (0..p.len())
-            .map(|i| 2.0 * world.bounding_radius(i))
-            .fold(f64::INFINITY, f64::min);
-        let gap = 0.1 * dmin;
+        let gap = 0.5 * self.params.curtain_height;
         (0..p.len())
             .filter(|&i| p.contacts[i] == 0)
             .all(|i| p.pos[i].y + world.bounding_radius(i) <= surface + gap)
