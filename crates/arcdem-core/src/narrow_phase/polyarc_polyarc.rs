@@ -4,6 +4,7 @@
 use super::region::{OutlinePoint, Region, WorldArc};
 use super::ContactGeometry;
 use crate::math::Vec2;
+use arrayvec::ArrayVec;
 
 const MAX_CROSS: usize = 16;
 
@@ -21,8 +22,7 @@ fn arc_arc_crossings(
     ia: usize,
     bj: &WorldArc,
     ib: usize,
-    out: &mut [Crossing; MAX_CROSS],
-    n: &mut usize,
+    out: &mut ArrayVec<Crossing, MAX_CROSS>,
 ) {
     let d = bj.c - ai.c;
     let d2 = d.norm2();
@@ -48,11 +48,11 @@ fn arc_arc_crossings(
         let rel = nrm * a + pn * (sign * h);
         let ua = rel / ai.r;
         let ub = (rel - d) / bj.r;
-        if ai.contains(ua) && bj.contains(ub) && *n < MAX_CROSS {
+        if ai.contains(ua) && bj.contains(ub) && !out.is_full() {
             let p = ai.c + rel;
             // entering B when A's CCW tangent points against B's outward normal
             let entering = ua.perp().dot(ub) < 0.0;
-            out[*n] = Crossing {
+            out.push(Crossing {
                 a: OutlinePoint {
                     arc: ia,
                     t: ai.param(ua),
@@ -66,8 +66,7 @@ fn arc_arc_crossings(
                     p,
                 },
                 entering,
-            };
-            *n += 1;
+            });
         }
     }
 }
@@ -76,22 +75,7 @@ fn arc_arc_crossings(
 /// outlines do not cross (apart, touching at a point, or — pathologically — one inside the
 /// other, which the caller's bounding-circle test and overlap checks must rule out).
 pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry> {
-    let mut cr = [Crossing {
-        a: OutlinePoint {
-            arc: 0,
-            t: 0.0,
-            u: Vec2::ZERO,
-            p: Vec2::ZERO,
-        },
-        b: OutlinePoint {
-            arc: 0,
-            t: 0.0,
-            u: Vec2::ZERO,
-            p: Vec2::ZERO,
-        },
-        entering: false,
-    }; MAX_CROSS];
-    let mut n = 0;
+    let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
     for (i, ai) in a.iter().enumerate() {
         for (j, bj) in b.iter().enumerate() {
             // arcs whose bounding circles are apart cannot cross
@@ -99,9 +83,10 @@ pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry
             if (ai.bc - bj.bc).norm2() > rb * rb {
                 continue;
             }
-            arc_arc_crossings(ai, i, bj, j, &mut cr, &mut n);
+            arc_arc_crossings(ai, i, bj, j, &mut cr);
         }
     }
+    let n = cr.len();
     if n < 2 {
         return None;
     }

@@ -2,6 +2,7 @@
 
 use crate::math::{theta_minus_sin, Vec2};
 use crate::shape::Polyarc;
+use arrayvec::ArrayVec;
 use std::f64::consts::TAU;
 
 /// Support function h(u) = max over the body of x·u of a convex G1 polyarc given by its world
@@ -194,8 +195,7 @@ const MAX_VERTS: usize = 48;
 /// edges, relative to a reference point (for precision with small overlaps far from the origin).
 pub(crate) struct Region {
     origin: Vec2,
-    verts: [Vec2; MAX_VERTS],
-    n_verts: usize,
+    verts: ArrayVec<Vec2, MAX_VERTS>,
     seg_area: f64,
     seg_moment: Vec2,
     /// max of x·dir over the arc pieces walked with `support = true` (relative to origin)
@@ -210,8 +210,7 @@ impl Region {
     pub fn new(origin: Vec2, dir: Vec2) -> Self {
         Region {
             origin,
-            verts: [Vec2::ZERO; MAX_VERTS],
-            n_verts: 0,
+            verts: ArrayVec::new(),
             seg_area: 0.0,
             seg_moment: Vec2::ZERO,
             max_along: f64::NEG_INFINITY,
@@ -223,9 +222,8 @@ impl Region {
 
     #[inline]
     pub fn vertex(&mut self, p: Vec2) {
-        if self.n_verts < MAX_VERTS {
-            self.verts[self.n_verts] = p - self.origin;
-            self.n_verts += 1;
+        if !self.verts.is_full() {
+            self.verts.push(p - self.origin);
         } else {
             self.overflow = true;
         }
@@ -315,7 +313,7 @@ impl Region {
 
     /// Close the region and return (area, centroid in world coordinates).
     pub fn finish(&self) -> (f64, Vec2) {
-        let v = &self.verts[..self.n_verts];
+        let v = &self.verts[..];
         let (mut pa, mut pm) = (0.0, Vec2::ZERO);
         for i in 0..v.len() {
             let a = v[i];

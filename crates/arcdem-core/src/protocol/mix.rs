@@ -126,15 +126,17 @@ impl ParticleMix {
         self.number_mean(Polyarc::area)
     }
 
-    /// Verlet skin for this mix: a tenth of its smallest arc radius (that radius taken as at
-    /// least 1 µm) (m).
+    /// Verlet skin for this mix: a fifth of its smallest bounding radius (m). The list is
+    /// rebuilt when a particle has moved half the skin, so the skin trades rebuilds (falling
+    /// grains cross a small skin in a few steps) against extra candidates (which the
+    /// bounding-circle test rejects cheaply); any skin gives the same contacts.
     pub fn skin(&self) -> Result<f64, ShapeError> {
         let smallest = self
             .shapes()?
             .iter()
-            .flat_map(|s| s.arcs().iter().map(|a| a.radius))
+            .map(Polyarc::bounding_radius)
             .fold(f64::MAX, f64::min);
-        Ok(0.1 * smallest.max(1e-6))
+        Ok(0.2 * smallest.max(1e-6))
     }
 
     /// Critical time step (s) of the densest case, one particle of each class under `law`
