@@ -24,6 +24,20 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The text of `path`, gunzipped when its name ends in `.gz`.
+fn read_text(path: &Path) -> Result<String> {
+    let ctx = || format!("reading {}", path.display());
+    if path.extension().is_some_and(|e| e == "gz") {
+        let file = std::fs::File::open(path).with_context(ctx)?;
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(file), &mut text)
+            .with_context(ctx)?;
+        Ok(text)
+    } else {
+        std::fs::read_to_string(path).with_context(ctx)
+    }
+}
+
 /// File format version.
 pub const FORMAT_VERSION: u32 = 1;
 
@@ -56,10 +70,10 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
         write_atomic(path, &bytes)
     }
 
-    /// Read and check the format name and version.
+    /// Read and check the format name and version. A name ending in `.gz` is read through
+    /// gzip (`gzip -k pack.json` makes a master pack small enough to share or keep in git).
     pub fn load(path: &Path, format: &str) -> Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let text = read_text(path)?;
         let head: serde_json::Value = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a JSON file", path.display()))?;
         let found = head.get("format").and_then(|f| f.as_str()).unwrap_or("");

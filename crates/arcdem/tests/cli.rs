@@ -124,8 +124,14 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         assert!(header.split(',').any(|c| c == k), "history.csv lacks {k}");
     }
     assert!(history.lines().count() > 15);
-    // … and the same run stopped in the middle of shearing, then resumed
-    let spec_file = format!("specimen.file=\"{}\"", full.join("specimen.json").display());
+    // … and the same run from a gzipped copy of its specimen, stopped in the middle of
+    // shearing, then resumed
+    let gz = root.join("specimen.json.gz");
+    let bytes = std::fs::read(full.join("specimen.json")).unwrap();
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    std::io::Write::write_all(&mut enc, &bytes).unwrap();
+    std::fs::write(&gz, enc.finish().unwrap()).unwrap();
+    let spec_file = format!("specimen.file=\"{}\"", gz.display());
     let steps = s["steps"].as_u64().unwrap();
     let stop = format!("{}", steps - 3000);
     let part = root.join("part");
