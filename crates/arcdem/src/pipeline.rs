@@ -176,8 +176,17 @@ impl Pipeline {
         }
         let area = self.mix.mean_area().map_err(|e| anyhow::anyhow!("{e}"))?;
         let width = c.container.width_mm * 1e-3;
-        // a fresh deposit of these grains has a solid fraction of about 0.8
-        let height = c.particles.count as f64 * area / (0.8 * width);
+        // the deposit's mean solid fraction is 0.84–0.86 (measured: 0.86 for the paper-size
+        // pack, whose soft contacts overlap more under its own weight); the lowest point of the
+        // free surface lies about one largest grain below the mean
+        let largest = self
+            .mix
+            .shapes()
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .iter()
+            .map(|s| 2.0 * s.bounding_radius())
+            .fold(0.0, f64::max);
+        let height = c.particles.count as f64 * area / (0.86 * width) - largest;
         let m = c.specimen.margin_mm * 1e-3;
         let region = Rect {
             x0: m,

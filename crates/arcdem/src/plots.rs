@@ -65,7 +65,8 @@ fn hue(h: f64) -> RGBColor {
 }
 
 /// Draw the particles (and the walls' positions as a frame) of `world` in the box
-/// [x0, x1] × [y0, y1] (m), 900 px wide.
+/// [x0, x1] × [y0, y1] (m): at least 900 px wide, and large enough that the thinnest grain is
+/// about 6 px across (a paper-size pack is 3 600 px wide), up to 4 000 px a side.
 pub fn draw_world(
     world: &World,
     bounds: [f64; 4],
@@ -74,9 +75,19 @@ pub fn draw_world(
     path: &Path,
 ) -> Result<()> {
     let [x0, y0, x1, y1] = bounds;
-    let px_w = 900u32;
-    let scale = (px_w - 20) as f64 / (x1 - x0);
-    let px_h = (((y1 - y0) * scale) as u32 + 50).clamp(80, 4000);
+    let thinnest = world
+        .shapes
+        .iter()
+        .flat_map(|s| (0..36).map(move |k| 2.0 * s.support(k as f64 * std::f64::consts::PI / 36.0)))
+        .fold(f64::INFINITY, f64::min);
+    let (w, h) = (x1 - x0, y1 - y0);
+    let scale = (880.0 / w)
+        .max(6.0 / thinnest)
+        .min(3980.0 / w)
+        .min(3950.0 / h.max(1e-12));
+    let px_w = ((w * scale) as u32 + 20).max(100);
+    let font = 16.0 * (px_w as f64 / 900.0).max(1.0); // the title, with room above the grains
+    let px_h = ((h * scale) as u32 + 10 + (2.5 * font) as u32).clamp(80, 4100);
     let to_px = |x: f64, y: f64| {
         (
             10 + ((x - x0) * scale) as i32,
@@ -115,7 +126,7 @@ pub fn draw_world(
         root.draw(&Text::new(
             title.to_string(),
             (12, 4),
-            ("sans-serif", 16).into_font(),
+            ("sans-serif", font).into_font(),
         ))
         .map_err(err)?;
         Ok(())
