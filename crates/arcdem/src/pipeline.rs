@@ -72,6 +72,9 @@ pub struct SpecimenInfo {
     pub void_ratio: f64,
     pub target_void_ratio: f64,
     pub void_ratio_within_tolerance: bool,
+    /// Why the void ratio missed the target, and what to change ("" when within tolerance).
+    #[serde(default)]
+    pub void_ratio_note: String,
     pub compaction_void_ratio: Option<f64>,
     pub compaction_time_s: Option<f64>,
     pub coordination_number: f64,
@@ -758,6 +761,12 @@ impl Pipeline {
             target_void_ratio: target,
             void_ratio_within_tolerance: (q.void_ratio - target).abs()
                 <= c.specimen.void_ratio_tolerance,
+            void_ratio_note: void_ratio_note(
+                q.void_ratio,
+                target,
+                c.specimen.void_ratio_tolerance,
+                cons.compaction_void_ratio,
+            ),
             compaction_void_ratio: cons.compaction_void_ratio,
             compaction_time_s: cons.compaction_time,
             coordination_number: coordination_number(&world),
@@ -775,6 +784,9 @@ impl Pipeline {
             wall_time_s: self.elapsed(),
             seed: c.seed,
         };
+        if !info.void_ratio_note.is_empty() {
+            eprintln!("warning: {}", info.void_ratio_note);
+        }
         SavedWorld::capture("arcdem-specimen", &world, &self.mix, &law, info.clone())
             .save(&self.out.join("specimen.json"))?;
         write_atomic(
@@ -1072,4 +1084,20 @@ fn summary(
         "wall_time_s": wall,
         "seed": c.seed,
     })
+}
+
+/// Why a consolidated specimen's void ratio `e` missed `target` ± `tol`, and what to change.
+fn void_ratio_note(e: f64, target: f64, tol: f64, compaction: Option<f64>) -> String {
+    if (e - target).abs() <= tol {
+        String::new()
+    } else if e < target {
+        format!(
+            "the consolidated specimen's void ratio {e:.4} is below the target {target} − {tol}{}: the trimmed specimen was denser than the target under σ3 already at the full friction, and consolidation can only compact. Pluviate a looser master pack (a larger pack.curtain_solid_fraction, a smaller pack.drop_height_mm) or change specimen.target_void_ratio",
+            compaction.map(|c| format!(" (friction restored at {c:.4})")).unwrap_or_default()
+        )
+    } else {
+        format!(
+            "the consolidated specimen's void ratio {e:.4} is above the target {target} + {tol}: lower specimen.compaction_friction_deg"
+        )
+    }
 }

@@ -8,7 +8,8 @@
 //! μ_c (walls within 4× the stress tolerance, unbalanced-force ratio within 4× its limit,
 //! particles at rest), starting from the test's μ = tan 30° and lowering μ_c by a quarter per
 //! stage down to the floor `compaction_friction` (wall friction min(μ_c, μ_w)). As soon as
-//! e ≤ target + ½ tolerance, the friction is restored to μ, μ_w and the specimen
+//! e ≤ target + ½ tolerance with the walls carrying σ3 (within 4× the tolerance), the friction
+//! is restored to μ, μ_w and the specimen
 //! re-equilibrated; a packing already at rest under σ3 only stiffens when friction is added,
 //! so e changes little. If the floor is reached at rest with e still above target + tolerance,
 //! the mix cannot reach the target at this pressure and the stage fails with the reached value.
@@ -207,7 +208,11 @@ impl Consolidation {
                     let stage_done = q.stress_error < 4.0 * p.stress_tolerance
                         && q.unbalanced_ratio < 4.0 * p.unbalanced_ratio
                         && q.mean_speed < p.max_mean_speed;
-                    if q.void_ratio <= p.target_void_ratio + 0.5 * p.void_ratio_tolerance {
+                    // the void ratio counts once the walls carry σ3 (a specimen passes through
+                    // the target while the walls close in)
+                    let loaded = q.stress_error < 4.0 * p.stress_tolerance;
+                    if loaded && q.void_ratio <= p.target_void_ratio + 0.5 * p.void_ratio_tolerance
+                    {
                         self.restore_friction(world, q.void_ratio);
                     } else if stage_done {
                         if self.friction <= p.compaction_friction {
