@@ -83,6 +83,10 @@ pub struct PackConfig {
     pub curtain_solid_fraction: f64,
     /// Spread of the initial orientations (degrees; 180 = uniform).
     pub orientation_spread_deg: f64,
+    /// Interparticle friction angle while pouring (degrees; omitted = `contact.friction_deg`):
+    /// higher friction gives a looser deposit. The specimen is tested at `contact.friction_deg`.
+    #[serde(default)]
+    pub friction_deg: Option<f64>,
     /// Contact stiffness during pluviation as a fraction of the test's (larger time step).
     pub stiffness_scale: f64,
     /// Viscous normal damping ratio ζ of the contacts during pluviation.
@@ -245,6 +249,10 @@ impl Config {
             (
                 "specimen.compaction_friction_deg",
                 self.specimen.compaction_friction_deg,
+            ),
+            (
+                "pack.friction_deg",
+                self.pack.friction_deg.unwrap_or(self.contact.friction_deg),
             ),
         ] {
             if !(0.0..90.0).contains(&v) {

@@ -468,7 +468,11 @@ impl Pipeline {
             curtain_height: k.curtain_height_mm * 1e-3,
             curtain_solid_fraction: k.curtain_solid_fraction,
             orientation_spread: k.orientation_spread_deg.to_radians(),
-            friction: c.contact.friction_deg.to_radians().tan(),
+            friction: k
+                .friction_deg
+                .unwrap_or(c.contact.friction_deg)
+                .to_radians()
+                .tan(),
             wall_friction: c.contact.wall_friction_deg.to_radians().tan(),
             rain_damping: 0.0,
             settle_damping: k.settle_local_damping,
@@ -1092,7 +1096,7 @@ fn void_ratio_note(e: f64, target: f64, tol: f64, compaction: Option<f64>) -> St
         String::new()
     } else if e < target {
         format!(
-            "the consolidated specimen's void ratio {e:.4} is below the target {target} − {tol}{}: the trimmed specimen was denser than the target under σ3 already at the full friction, and consolidation can only compact. Pluviate a looser master pack (a larger pack.curtain_solid_fraction, a smaller pack.drop_height_mm) or change specimen.target_void_ratio",
+            "the consolidated specimen's void ratio {e:.4} is below the target {target} − {tol}{}: the trimmed specimen was denser than the target under σ3 already at the full friction, and consolidation can only compact. Pluviate a looser master pack (a higher pack.friction_deg, a larger pack.curtain_solid_fraction, a smaller pack.drop_height_mm) or change specimen.target_void_ratio",
             compaction.map(|c| format!(" (friction restored at {c:.4})")).unwrap_or_default()
         )
     } else {

@@ -253,6 +253,7 @@ fn bad_input_names_the_key() {
         ("specimen.nonsense=1", "specimen.nonsense"),
         ("particles.colour=3", "particles.colour"),
         ("contact.friction_deg=95", "contact.friction_deg"),
+        ("pack.friction_deg=-1", "pack.friction_deg"),
         ("particles.aspect_ratio=-1", "particles.aspect_ratio"),
         ("contact.law.area_stiffness=-5", "contact.area_stiffness"),
     ] {
