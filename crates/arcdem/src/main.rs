@@ -64,6 +64,21 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Draw the σ1/σ3 and εv curves of several finished runs in one figure (PNG).
+    Compare {
+        /// Run folders (each with history.csv and summary.json).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Curve labels, one per folder (default: δ, boundary, strain rate and φp from each summary).
+        #[arg(long = "label")]
+        labels: Vec<String>,
+        /// Figure title.
+        #[arg(long, default_value = "biaxial tests")]
+        title: String,
+        /// Output PNG.
+        #[arg(long, default_value = "compare.png")]
+        out: PathBuf,
+    },
     /// Print a configuration preset: `default` or `paper`.
     Config {
         /// Which one.
@@ -194,6 +209,28 @@ fn real_main() -> Result<i32> {
             p.changed = !sets.is_empty();
             let outcome = p.execute(goal, true)?;
             report(outcome, &dir)
+        }
+        Command::Compare {
+            dirs,
+            labels,
+            title,
+            out,
+        } => {
+            if !labels.is_empty() && labels.len() != dirs.len() {
+                anyhow::bail!(
+                    "--label given {} times for {} run folders",
+                    labels.len(),
+                    dirs.len()
+                );
+            }
+            let mut series = Vec::new();
+            for (k, dir) in dirs.iter().enumerate() {
+                let (label, pts) = output::run_curve(dir)?;
+                series.push((labels.get(k).cloned().unwrap_or(label), pts));
+            }
+            plots::curves(&series, &title, &out)?;
+            println!("{} runs drawn in {}", series.len(), out.display());
+            Ok(0)
         }
         Command::Config { which } => {
             print!("{}", config::preset(&which)?);

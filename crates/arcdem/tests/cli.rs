@@ -179,6 +179,32 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
             assert_eq!(&s2[k], v, "summary.json {k}");
         }
     }
+    // both finished runs in one comparison figure
+    let fig = root.join("compare.png");
+    let out = arcdem()
+        .arg("compare")
+        .arg(&full)
+        .arg(&part)
+        .args(["--label", "uninterrupted", "--label", "resumed", "--out"])
+        .arg(&fig)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::metadata(&fig).unwrap().len() > 1000);
+    let out = arcdem()
+        .arg("compare")
+        .arg(&full)
+        .arg(&pack_dir)
+        .arg("--out")
+        .arg(&fig)
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "a folder without a finished run");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("summary.json"));
     // a finished folder has nothing to resume
     let out = arcdem()
         .arg("resume")
