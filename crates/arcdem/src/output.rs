@@ -27,7 +27,7 @@ pub fn csv_bytes(header: &[&str], rows: &[Vec<String>]) -> Result<Vec<u8>> {
 /// The curve of a finished run folder for a comparison figure: a label made from its
 /// `summary.json` (δ, boundary, strain rate, φp) and the (ε1 %, σ1/σ3, εv %) points of its
 /// `history.csv`.
-pub fn run_curve(dir: &Path) -> Result<(String, Vec<(f64, f64, f64)>)> {
+pub fn run_curve(dir: &Path) -> Result<crate::plots::Curve> {
     let summary_path = dir.join("summary.json");
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(&summary_path)
