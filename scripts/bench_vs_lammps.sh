@@ -3,8 +3,9 @@
 # noisy: quote ratios from one run of this script, never rates from different runs).
 #   scripts/bench_vs_lammps.sh [OVAL_PACK.json]
 # DISC10K: LAMMPS (../shared/bench/lammps.sh, Debian package) and arcdem on 1 and 2 cores.
-# OVAL10K: arcdem only, on a saved dense oval pack (default: none, skipped), with
-# OVAL_STEPS (default 20000) timed steps after OVAL_WARMUP (default 2000).
+# OVAL10K: arcdem only, on a saved dense oval pack (default: the shipped
+# crates/arcdem/data/oval10k.json.gz), with OVAL_STEPS (default 20000) timed steps after
+# OVAL_WARMUP (default 2000).
 set -eu
 cd "$(dirname "$0")/.."
 cargo build --release -q -p arcdem
@@ -27,9 +28,9 @@ else:
     print(f"DISC10K {n} core(s): arcdem {r/1e6:.2f} M/s (no LAMMPS), contacts/particle {a['contacts_per_particle']:.2f}")
 PY
 done
-if [ $# -ge 1 ]; then
-  for n in 1 2; do
-    "$bin" bench --workload oval10k --from "$1" --threads "$n" \
-      --steps "${OVAL_STEPS:-20000}" --warmup "${OVAL_WARMUP:-2000}" --json
-  done
-fi
+from=()
+[ $# -ge 1 ] && from=(--from "$1")
+for n in 1 2; do
+  "$bin" bench --workload oval10k "${from[@]}" --threads "$n" \
+    --steps "${OVAL_STEPS:-20000}" --warmup "${OVAL_WARMUP:-2000}" --json
+done

@@ -1,8 +1,9 @@
 //! `arcdem bench`: the standard workloads of shared/bench/README.md.
 //! DISC10K: 10 000 discs (sphere masses, as LAMMPS gives them in 2D), linear spring–dashpot,
 //! μ = 0.5, dt = 1 µs, gravity, four walls, from the settled pack shipped in `data/`.
-//! OVAL10K: a saved dense pack of about 10 000 ovals of the paper's mix (`--from`, e.g. the
-//! consolidated specimen.json of `arcdem specimen --preset paper`), stepped as saved: its own
+//! OVAL10K: a dense pack of about 10 000 ovals of the paper's mix — by default the shipped one
+//! (`data/oval10k.json.gz`, the paper preset's consolidated δ = 0° specimen), or `--from` a
+//! saved specimen.json or pack.json — stepped as saved: its own
 //! law, time step, walls and servo controls.
 use crate::files::SavedWorld;
 use anyhow::{bail, Context, Result};
@@ -91,16 +92,26 @@ pub fn disc10k() -> Result<World> {
     Ok(w)
 }
 
-/// OVAL10K from a saved dense pack (a specimen.json or pack.json of about 10 000 ovals).
+/// The OVAL10K pack shipped with arcdem: the consolidated δ = 0° specimen of the paper preset
+/// (11 456 ovals of the paper's mix at σ3 = 200 kPa, default stiffness, gzipped).
+const OVAL10K_GZ: &[u8] = include_bytes!("../data/oval10k.json.gz");
+
+/// OVAL10K: a saved dense pack (`--from` a specimen.json or pack.json, gzipped or not), or the
+/// shipped one.
 pub fn oval10k(from: Option<&Path>) -> Result<World> {
-    let Some(path) = from else {
-        bail!("--workload oval10k needs a dense oval pack: pass --from RUN/specimen.json (made by `arcdem specimen --preset paper`)");
+    let (text, origin) = match from {
+        Some(path) => (crate::files::read_text(path)?, path.display().to_string()),
+        None => {
+            let mut text = String::new();
+            std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(OVAL10K_GZ), &mut text)
+                .context("the shipped OVAL10K pack")?;
+            (text, "the shipped OVAL10K pack".to_string())
+        }
     };
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let head: serde_json::Value = serde_json::from_str(&text)?;
+    let head: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{origin}: not a JSON file"))?;
     let format = head["format"].as_str().unwrap_or("").to_string();
-    let saved: SavedWorld<serde_json::Value> = SavedWorld::load(path, &format)?;
+    let saved: SavedWorld<serde_json::Value> = SavedWorld::parse(&text, &origin, &format)?;
     saved.world()
 }
 

@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The text of `path`, gunzipped when its name ends in `.gz`.
-fn read_text(path: &Path) -> Result<String> {
+pub fn read_text(path: &Path) -> Result<String> {
     let ctx = || format!("reading {}", path.display());
     if path.extension().is_some_and(|e| e == "gz") {
         let file = std::fs::File::open(path).with_context(ctx)?;
@@ -73,25 +73,29 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
     /// Read and check the format name and version. A name ending in `.gz` is read through
     /// gzip (`gzip -k pack.json` makes a master pack small enough to share or keep in git).
     pub fn load(path: &Path, format: &str) -> Result<Self> {
-        let text = read_text(path)?;
-        let head: serde_json::Value = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a JSON file", path.display()))?;
+        Self::parse(&read_text(path)?, &path.display().to_string(), format)
+    }
+
+    /// Parse the text of a saved world (`origin` names it in errors) and check its format
+    /// name and version.
+    pub fn parse(text: &str, origin: &str, format: &str) -> Result<Self> {
+        let head: serde_json::Value =
+            serde_json::from_str(text).with_context(|| format!("{}: not a JSON file", origin))?;
         let found = head.get("format").and_then(|f| f.as_str()).unwrap_or("");
         if found != format {
             bail!(
                 "{}: expected an {format} file, found format \"{found}\"",
-                path.display()
+                origin
             );
         }
         let v = head.get("version").and_then(|v| v.as_u64()).unwrap_or(0);
         if v != FORMAT_VERSION as u64 {
             bail!(
                 "{}: file version {v}, this arcdem reads version {FORMAT_VERSION}",
-                path.display()
+                origin
             );
         }
-        serde_json::from_str(&text)
-            .with_context(|| format!("{}: malformed {format}", path.display()))
+        serde_json::from_str(text).with_context(|| format!("{}: malformed {format}", origin))
     }
 
     /// Rebuild the world.

@@ -89,7 +89,7 @@ enum Command {
         /// disc10k or oval10k.
         #[arg(long, default_value = "disc10k")]
         workload: String,
-        /// For oval10k: the dense pack to run (a specimen.json or pack.json).
+        /// For oval10k: the dense pack to run (a specimen.json or pack.json; default: the shipped one).
         #[arg(long)]
         from: Option<PathBuf>,
         /// Worker threads.

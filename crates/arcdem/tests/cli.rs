@@ -364,6 +364,30 @@ fn presets_print_and_bench_prints_json() {
     ] {
         assert!(v.get(k).is_some(), "missing {k}");
     }
+    // the shipped OVAL10K pack: the paper-size specimen, dense
+    let out = arcdem()
+        .args([
+            "bench",
+            "--workload",
+            "oval10k",
+            "--steps",
+            "5",
+            "--warmup",
+            "1",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let o: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(o["workload"], "oval10k");
+    assert!(o["particles"].as_u64().unwrap() > 10_000);
+    let zo = o["contacts_per_particle"].as_f64().unwrap();
+    assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
     assert_eq!(v["particles"], 10_000);
     let z = v["contacts_per_particle"].as_f64().unwrap();
     assert!(
