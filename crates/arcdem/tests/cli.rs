@@ -36,6 +36,29 @@ fn run_ok(args: &[&str], dir: &std::path::Path) -> std::process::Output {
     out
 }
 
+/// `arcdem bench --json` on a workload, its JSON answer.
+fn bench_json(workload: &str, steps: &str, warmup: &str) -> serde_json::Value {
+    let out = arcdem()
+        .args([
+            "bench",
+            "--workload",
+            workload,
+            "--steps",
+            steps,
+            "--warmup",
+            warmup,
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn json(path: std::path::PathBuf) -> serde_json::Value {
     serde_json::from_str(
         &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
@@ -335,25 +358,7 @@ fn presets_print_and_bench_prints_json() {
         String::from_utf8_lossy(&arcdem().args(["config", "paper"]).output().unwrap().stdout)
             .to_string();
     assert!(paper.contains("count = 30000") && paper.contains("height_mm = 240.0"));
-    let out = arcdem()
-        .args([
-            "bench",
-            "--workload",
-            "disc10k",
-            "--steps",
-            "20",
-            "--warmup",
-            "5",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = bench_json("disc10k", "20", "5");
     for k in [
         "workload",
         "particles",
@@ -365,25 +370,7 @@ fn presets_print_and_bench_prints_json() {
         assert!(v.get(k).is_some(), "missing {k}");
     }
     // the shipped OVAL10K pack: the paper-size specimen, dense
-    let out = arcdem()
-        .args([
-            "bench",
-            "--workload",
-            "oval10k",
-            "--steps",
-            "5",
-            "--warmup",
-            "1",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let o: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let o = bench_json("oval10k", "5", "1");
     assert_eq!(o["workload"], "oval10k");
     assert!(o["particles"].as_u64().unwrap() > 10_000);
     let zo = o["contacts_per_particle"].as_f64().unwrap();
