@@ -469,7 +469,7 @@ impl World {
         p.contacts.push(0);
         let s = &self.shapes[shape];
         self.bounding.push(s.bounding_radius());
-        self.half_width.push(min_half_width(s));
+        self.half_width.push(s.min_half_width());
         self.neighbours = VerletList::new(self.params.skin); // force a rebuild
         p.len() - 1
     }
@@ -1017,13 +1017,6 @@ impl World {
     pub fn bounding_radius(&self, i: usize) -> f64 {
         self.bounding[i]
     }
-}
-
-/// Smallest support value of a shape: its minimum half-width (b for an oval), sampled finely.
-fn min_half_width(s: &Polyarc) -> f64 {
-    (0..720)
-        .map(|k| s.support(k as f64 * std::f64::consts::TAU / 720.0))
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// Disc–wall contact, with the circular segment when the law needs the area.

@@ -78,7 +78,7 @@ pub fn draw_world(
     let thinnest = world
         .shapes
         .iter()
-        .flat_map(|s| (0..36).map(move |k| 2.0 * s.support(k as f64 * std::f64::consts::PI / 36.0)))
+        .map(|s| 2.0 * s.min_half_width())
         .fold(f64::INFINITY, f64::min);
     let (w, h) = (x1 - x0, y1 - y0);
     let scale = (880.0 / w)

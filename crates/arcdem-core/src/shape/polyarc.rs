@@ -217,6 +217,14 @@ impl Polyarc {
         self.support_point(phi).dot(Vec2::from_angle(phi))
     }
 
+    /// Smallest support value over directions: the minimum half-width (b for an oval; m),
+    /// sampled every half degree.
+    pub fn min_half_width(&self) -> f64 {
+        (0..720)
+            .map(|k| self.support(k as f64 * std::f64::consts::TAU / 720.0))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The outline as a closed polygon (body frame, counter-clockwise), about `n` vertices,
     /// vertices lying exactly on the arcs and every junction included.
     pub fn polygon(&self, n: usize) -> Vec<Vec2> {
