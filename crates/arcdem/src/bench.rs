@@ -101,12 +101,10 @@ const OVAL10K_GZ: &[u8] = include_bytes!("../data/oval10k.json.gz");
 pub fn oval10k(from: Option<&Path>) -> Result<World> {
     let (text, origin) = match from {
         Some(path) => (crate::files::read_text(path)?, path.display().to_string()),
-        None => {
-            let mut text = String::new();
-            std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(OVAL10K_GZ), &mut text)
-                .context("the shipped OVAL10K pack")?;
-            (text, "the shipped OVAL10K pack".to_string())
-        }
+        None => (
+            crate::files::gunzip_text(OVAL10K_GZ).context("the shipped OVAL10K pack")?,
+            "the shipped OVAL10K pack".to_string(),
+        ),
     };
     let head: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{origin}: not a JSON file"))?;

@@ -28,14 +28,17 @@ use std::path::Path;
 pub fn read_text(path: &Path) -> Result<String> {
     let ctx = || format!("reading {}", path.display());
     if path.extension().is_some_and(|e| e == "gz") {
-        let file = std::fs::File::open(path).with_context(ctx)?;
-        let mut text = String::new();
-        std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(file), &mut text)
-            .with_context(ctx)?;
-        Ok(text)
+        gunzip_text(std::fs::File::open(path).with_context(ctx)?).with_context(ctx)
     } else {
         std::fs::read_to_string(path).with_context(ctx)
     }
+}
+
+/// The UTF-8 text of a gzip stream.
+pub fn gunzip_text(gz: impl std::io::Read) -> std::io::Result<String> {
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(gz), &mut text)?;
+    Ok(text)
 }
 
 /// File format version.
