@@ -26,6 +26,15 @@ const TINY: [&str; 16] = [
     "run.checkpoint_interval_s=0.5",
 ];
 
+/// The command succeeded (its stderr otherwise).
+fn assert_ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn run_ok(args: &[&str], dir: &std::path::Path) -> std::process::Output {
     let out = arcdem().args(args).arg("--out").arg(dir).output().unwrap();
     assert!(
@@ -51,11 +60,7 @@ fn bench_json(workload: &str, steps: &str, warmup: &str) -> serde_json::Value {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -186,11 +191,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(&part)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     assert_eq!(
         std::fs::read_to_string(part.join("history.csv")).unwrap(),
         history,
@@ -212,11 +213,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(&fig)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     assert!(std::fs::metadata(&fig).unwrap().len() > 1000);
     let out = arcdem()
         .arg("compare")
