@@ -10,7 +10,7 @@ use crate::contact::law::{ContactLaw, PairMotion};
 use crate::dynamics::{local_damping_force, particle_time_scale, LocalDamping};
 use crate::math::Vec2;
 use crate::narrow_phase::{
-    disc_disc, polyarc_polyarc, polyarc_wall, separated_along_centres, ContactGeometry, WorldArc,
+    disc_disc, polyarc_polyarc_near, polyarc_wall, ContactGeometry, WorldArc,
 };
 use crate::shape::Polyarc;
 use rayon::prelude::*;
@@ -656,11 +656,14 @@ impl World {
                 !disc_fast,
             )
         } else {
-            let (arcs_a, arcs_b) = (self.arcs_of(a), self.arcs_of(b));
-            if separated_along_centres(arcs_a, p.pos[a], arcs_b, p.pos[b]) {
-                return (ContactRecord::default(), 0.0, 0.0);
-            }
-            polyarc_polyarc(arcs_a, arcs_b)
+            polyarc_polyarc_near(
+                self.arcs_of(a),
+                p.pos[a],
+                self.bounding[a],
+                self.arcs_of(b),
+                p.pos[b],
+                self.bounding[b],
+            )
         };
         let Some(g) = geom else {
             return (ContactRecord::default(), 0.0, 0.0);

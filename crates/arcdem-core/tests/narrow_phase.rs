@@ -2,7 +2,7 @@
 //! under swapping the bodies, invariance under rigid motion, and small-overlap asymptotics.
 mod common;
 use arcdem_core::math::Vec2;
-use arcdem_core::narrow_phase::{disc_disc, polyarc_polyarc, polyarc_wall};
+use arcdem_core::narrow_phase::{disc_disc, polyarc_polyarc, polyarc_polyarc_near, polyarc_wall};
 use arcdem_core::shape::{EndArc, Oval, Polyarc};
 use common::*;
 use proptest::prelude::*;
@@ -207,5 +207,21 @@ proptest! {
             prop_assert!((g.point.rotate(rot) + shift - h.point).norm() < 1e-9);
             prop_assert!((g.depth - h.depth).abs() <= 1e-7 * g.depth.max(1e-9));
         }
+    }
+
+    /// The cheap rejection (separating axis along the centres, arcs out of reach skipped) never
+    /// changes the answer: the same geometry bit for bit, in contact or apart.
+    #[test]
+    fn prefiltered_overlap_is_the_same((ta, tb, dir, depth_frac, _x, _y) in arb_pose(), gap_frac in -1.0..1.0f64) {
+        let a = oval(4e-3);
+        let b = oval(1e-3);
+        let d = Vec2::from_angle(dir);
+        let gap = a.support(dir - ta) + b.support(dir + std::f64::consts::PI - tb);
+        // from deep overlap to a gap of a quarter of B's length, off the centre line too
+        let xb = d * (gap - depth_frac * 0.5e-3 * gap_frac.signum()) + d.perp() * (gap_frac * 0.4e-3);
+        let (wa, wb) = (world_arcs(&a, Vec2::ZERO, ta), world_arcs(&b, xb, tb));
+        let plain = polyarc_polyarc(&wa, &wb);
+        let near = polyarc_polyarc_near(&wa, Vec2::ZERO, a.bounding_radius(), &wb, xb, b.bounding_radius());
+        prop_assert_eq!(plain, near);
     }
 }

@@ -106,9 +106,7 @@ pub fn oval10k(from: Option<&Path>) -> Result<World> {
             "the shipped OVAL10K pack".to_string(),
         ),
     };
-    let head: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{origin}: not a JSON file"))?;
-    let format = head["format"].as_str().unwrap_or("").to_string();
+    let (format, _) = crate::files::sniff(&text, &origin)?;
     let saved: SavedWorld<serde_json::Value> = SavedWorld::parse(&text, &origin, &format)?;
     saved.world()
 }

@@ -82,16 +82,13 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
     /// Parse the text of a saved world (`origin` names it in errors) and check its format
     /// name and version.
     pub fn parse(text: &str, origin: &str, format: &str) -> Result<Self> {
-        let head: serde_json::Value =
-            serde_json::from_str(text).with_context(|| format!("{}: not a JSON file", origin))?;
-        let found = head.get("format").and_then(|f| f.as_str()).unwrap_or("");
+        let (found, v) = sniff(text, origin)?;
         if found != format {
             bail!(
                 "{}: expected an {format} file, found format \"{found}\"",
                 origin
             );
         }
-        let v = head.get("version").and_then(|v| v.as_u64()).unwrap_or(0);
         if v != FORMAT_VERSION as u64 {
             bail!(
                 "{}: file version {v}, this arcdem reads version {FORMAT_VERSION}",
@@ -107,4 +104,26 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
         let law = self.law.build().map_err(|e| anyhow::anyhow!("law: {e}"))?;
         World::from_state(shapes, law, &self.state).map_err(|e| anyhow::anyhow!("state: {e}"))
     }
+}
+
+/// The `format` name and `version` of a saved world's text ("" and 0 where absent), read
+/// without building the document (a tree of a 10 000-particle file would take ~20 MB).
+pub fn sniff(text: &str, origin: &str) -> Result<(String, u64)> {
+    #[derive(serde::Deserialize)]
+    struct Head {
+        #[serde(default)]
+        format: Option<serde_json::Value>,
+        #[serde(default)]
+        version: Option<serde_json::Value>,
+    }
+    let head: Head =
+        serde_json::from_str(text).with_context(|| format!("{}: not a JSON file", origin))?;
+    let format = head
+        .format
+        .as_ref()
+        .and_then(|f| f.as_str())
+        .unwrap_or("")
+        .to_string();
+    let version = head.version.as_ref().and_then(|v| v.as_u64()).unwrap_or(0);
+    Ok((format, version))
 }

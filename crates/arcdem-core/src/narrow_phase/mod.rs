@@ -18,9 +18,9 @@ mod polyarc_polyarc;
 mod polyarc_wall;
 mod region;
 
-pub use polyarc_polyarc::{disc_disc, polyarc_polyarc};
+pub use polyarc_polyarc::{disc_disc, polyarc_polyarc, polyarc_polyarc_near};
 pub use polyarc_wall::polyarc_wall;
-pub use region::{separated_along_centres, support, WorldArc};
+pub use region::{support, WorldArc};
 
 use crate::math::Vec2;
 

@@ -1,7 +1,7 @@
 //! Polyarc–polyarc contact geometry (physics.md §1.4), exact for overlaps that span arc
 //! junctions and for more than two outline crossings.
 
-use super::region::{OutlinePoint, Region, WorldArc};
+use super::region::{support, OutlinePoint, Region, WorldArc};
 use super::ContactGeometry;
 use crate::math::Vec2;
 use arrayvec::ArrayVec;
@@ -27,12 +27,13 @@ fn arc_arc_crossings(
     let d = bj.c - ai.c;
     let d2 = d.norm2();
     let rs = ai.r + bj.r;
-    if d2 >= rs * rs {
-        return;
+    let rd = ai.r - bj.r;
+    if d2 >= rs * rs || d2 <= rd * rd {
+        return; // apart, or one circle inside the other: the two circles do not cross
     }
     let dist = d2.sqrt();
-    if dist <= (ai.r - bj.r).abs() || dist == 0.0 {
-        return; // one circle inside the other: the two circles do not cross
+    if dist <= rd.abs() || dist == 0.0 {
+        return;
     }
     let nrm = d / dist;
     // s = r_i − a computed without cancellation; h² = s (2 r_i − s)
@@ -46,8 +47,8 @@ fn arc_arc_crossings(
     let pn = nrm.perp();
     for sign in [1.0, -1.0] {
         let rel = nrm * a + pn * (sign * h);
-        let ua = rel / ai.r;
-        let ub = (rel - d) / bj.r;
+        let ua = rel * ai.ir;
+        let ub = (rel - d) * bj.ir;
         if ai.contains(ua) && bj.contains(ub) && !out.is_full() {
             let p = ai.c + rel;
             // entering B when A's CCW tangent points against B's outward normal
@@ -75,9 +76,65 @@ fn arc_arc_crossings(
 /// outlines do not cross (apart, touching at a point, or — pathologically — one inside the
 /// other, which the caller's bounding-circle test and overlap checks must rule out).
 pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry> {
+    overlap(a, b, ALL_ARCS, ALL_ARCS)
+}
+
+/// Every arc of a body (bit k set: arc k may cross the other body).
+const ALL_ARCS: u64 = u64::MAX;
+
+/// [`polyarc_polyarc`] for two bodies with reference points `ca`, `cb` and bounding radii
+/// `ra`, `rb` about them, with a cheap rejection first (the same result, faster on packed
+/// grains). Along u = (cb − ca)/|cb − ca| body A lies in x·u ≤ h_A (its support) and B in
+/// x·u ≥ l_B = −support_B(−u): the bodies are apart when h_A < l_B (a separating axis), and an
+/// arc whose bounding circle lies wholly outside the other body's half-plane or bounding circle
+/// cannot cross that body's outline, so its arc pairs are skipped.
+pub fn polyarc_polyarc_near(
+    a: &[WorldArc],
+    ca: Vec2,
+    ra: f64,
+    b: &[WorldArc],
+    cb: Vec2,
+    rb: f64,
+) -> Option<ContactGeometry> {
+    let d = cb - ca;
+    let n = d.norm();
+    if n == 0.0 || a.len() > 64 || b.len() > 64 {
+        return polyarc_polyarc(a, b);
+    }
+    let u = d / n;
+    let hi_a = support(a, u);
+    let lo_b = -support(b, -u);
+    if hi_a < lo_b {
+        return None;
+    }
+    let mut mask_a = 0u64;
+    for (k, w) in a.iter().enumerate() {
+        let reach = w.br + rb;
+        let keep = (w.bc.dot(u) + w.br >= lo_b) & ((w.bc - cb).norm2() <= reach * reach);
+        mask_a |= (keep as u64) << k;
+    }
+    let mut mask_b = 0u64;
+    for (k, w) in b.iter().enumerate() {
+        let reach = w.br + ra;
+        let keep = (w.bc.dot(u) - w.br <= hi_a) & ((w.bc - ca).norm2() <= reach * reach);
+        mask_b |= (keep as u64) << k;
+    }
+    if mask_a == 0 || mask_b == 0 {
+        return None;
+    }
+    overlap(a, b, mask_a, mask_b)
+}
+
+fn overlap(a: &[WorldArc], b: &[WorldArc], mask_a: u64, mask_b: u64) -> Option<ContactGeometry> {
     let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
     for (i, ai) in a.iter().enumerate() {
+        if mask_a & (1 << (i & 63)) == 0 {
+            continue;
+        }
         for (j, bj) in b.iter().enumerate() {
+            if mask_b & (1 << (j & 63)) == 0 {
+                continue;
+            }
             // arcs whose bounding circles are apart cannot cross
             let rb = ai.br + bj.br;
             if (ai.bc - bj.bc).norm2() > rb * rb {

@@ -9,23 +9,13 @@ use std::f64::consts::TAU;
 /// arcs: the support point lies on the arc whose normal range contains u.
 #[inline]
 pub fn support(arcs: &[WorldArc], u: Vec2) -> f64 {
-    arcs.iter()
-        .filter(|a| a.contains(u))
-        .map(|a| a.circle_support(u))
-        .fold(f64::NEG_INFINITY, f64::max)
-}
-
-/// True when the bodies are strictly apart along the direction from `ca` to `cb` (a cheap
-/// separating-axis test before the exact overlap region).
-#[inline]
-pub fn separated_along_centres(a: &[WorldArc], ca: Vec2, b: &[WorldArc], cb: Vec2) -> bool {
-    let d = cb - ca;
-    let n = d.norm();
-    if n == 0.0 {
-        return false;
+    // written without data-dependent branches: which arc holds u is unpredictable
+    let mut best = f64::NEG_INFINITY;
+    for a in arcs {
+        let v = a.circle_support(u);
+        best = if a.contains(u) { best.max(v) } else { best };
     }
-    let u = d / n;
-    support(a, u) + support(b, -u) < 0.0
+    best
 }
 
 /// One arc of a particle in world coordinates, with its normal range as two unit vectors so
@@ -36,6 +26,8 @@ pub struct WorldArc {
     pub c: Vec2,
     /// Radius (m).
     pub r: f64,
+    /// 1 / radius (1/m), so that unit normals need no division.
+    pub ir: f64,
     /// Unit outward normal at the arc's start.
     pub s: Vec2,
     /// Unit outward normal at the arc's end.
@@ -86,6 +78,7 @@ impl WorldArc {
                 WorldArc {
                     c,
                     r: a.radius,
+                    ir: 1.0 / a.radius,
                     s,
                     e,
                     span,
@@ -104,12 +97,13 @@ impl WorldArc {
     /// Does the unit direction `d` lie in the arc's normal range (inclusive)?
     #[inline]
     pub fn contains(&self, d: Vec2) -> bool {
+        // `&` rather than `&&`: both crosses are cheap, a mispredicted branch is not
         if self.span <= std::f64::consts::PI {
-            self.s.cross(d) >= 0.0 && d.cross(self.e) >= 0.0
+            (self.s.cross(d) >= 0.0) & (d.cross(self.e) >= 0.0)
         } else if self.is_full() {
             true
         } else {
-            !(self.e.cross(d) > 0.0 && d.cross(self.s) > 0.0)
+            !((self.e.cross(d) > 0.0) & (d.cross(self.s) > 0.0))
         }
     }
 
@@ -233,7 +227,19 @@ impl Region {
     /// u1 (CCW, within the arc). One atan2 for the angle θ; the half-angle from the chord
     /// lengths |u1 − u0| = 2 sin(θ/2) and |u1 + u0| = 2 |cos(θ/2)|.
     fn segment(&mut self, arc: &WorldArc, u0: Vec2, u1: Vec2, far_side: bool) {
-        let mut theta = u0.cross(u1).atan2(u0.dot(u1));
+        let (cr, dt) = (u0.cross(u1), u0.dot(u1));
+        let sin_half = 0.5 * (u1 - u0).norm();
+        let mut theta = if cr >= 0.0 && dt > 0.0 && sin_half < 0.05 {
+            // small pieces (nearly all of them): θ = 2 asin(sin θ/2) by its series, error
+            // < 3e-15 relative for sin θ/2 < 0.05, no atan2
+            let x2 = sin_half * sin_half;
+            2.0 * sin_half
+                * (1.0
+                    + x2 * (1.0 / 6.0
+                        + x2 * (3.0 / 40.0 + x2 * (5.0 / 112.0 + x2 * (35.0 / 1152.0)))))
+        } else {
+            cr.atan2(dt)
+        };
         if theta < 0.0 {
             theta += TAU;
         }
@@ -269,7 +275,6 @@ impl Region {
         }
         let tms = theta_minus_sin(theta);
         let area = 0.5 * arc.r * arc.r * tms;
-        let sin_half = 0.5 * (u1 - u0).norm();
         let cos_half = if theta <= std::f64::consts::PI {
             0.5 * (u1 + u0).norm()
         } else {
