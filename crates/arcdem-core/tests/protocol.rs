@@ -246,6 +246,10 @@ fn consolidation_ends_at_sigma3_on_every_wall() {
 }
 
 fn shear(boundary: Boundary, strain: f64) -> (World, Biaxial) {
+    shear_with_ramp(boundary, strain, 0.0)
+}
+
+fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World, Biaxial) {
     let (w0, _) = consolidated();
     let m = mix();
     let mut w = World::from_state(
@@ -255,6 +259,7 @@ fn shear(boundary: Boundary, strain: f64) -> (World, Biaxial) {
     )
     .unwrap();
     let params = BiaxialParams {
+        ramp_strain,
         boundary,
         pressure: 1e5,
         max_axial_strain: strain,
@@ -360,6 +365,7 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
     };
     let mut a = build(&w0.state());
     let params = BiaxialParams {
+        ramp_strain: 0.0,
         boundary: Boundary::RigidA,
         pressure: 1e5,
         max_axial_strain: 0.01,
@@ -403,4 +409,61 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
         b.walls[LEFT].normal_control,
         AxisControl::Servo { .. }
     ));
+}
+
+/// The platen speeds up from rest along the smoothstep s(x) = x²(3 − 2x): it covers the ramp
+/// strain ε_r = ½ v t_r / H0 during the ramp, then runs at full speed; in Rigid A the laterals
+/// follow it.
+#[test]
+fn platen_ramp_starts_from_rest_and_covers_the_ramp_strain() {
+    let ramp = 0.004;
+    let (w, b) = shear_with_ramp(Boundary::RigidA, 0.012, ramp);
+    assert!(b.ramp_time > 0.0);
+    assert!(
+        (b.ramp_time - 2.0 * ramp * b.h0 / b.platen_speed).abs() < 1e-12 * b.ramp_time,
+        "t_r = {}",
+        b.ramp_time
+    );
+    // the record at the end of the ramp: strain ε_r (to the step), speed fraction 1
+    let at_end = b
+        .records
+        .iter()
+        .find(|r| r.time >= b.ramp_time)
+        .expect("a record after the ramp");
+    let before = b
+        .records
+        .iter()
+        .rev()
+        .find(|r| r.time < b.ramp_time)
+        .unwrap();
+    // strain at t_r from the two records around it: the platen runs at v after the ramp
+    let eps_tr = at_end.axial_strain - (at_end.time - b.ramp_time) * b.platen_speed / b.h0;
+    assert!(
+        (eps_tr - ramp).abs() < 0.01 * ramp,
+        "strain at the end of the ramp {eps_tr} vs {ramp}"
+    );
+    assert!(before.axial_strain < ramp);
+    // the first record (one step in) has almost no strain rate: I far below the target
+    assert!(b.records[0].inertial_number < 1e-3 * 1e-2);
+    // after the ramp every wall speed is the full one
+    assert!((b.speed_fraction(&w) - 1.0).abs() < 1e-15);
+    let (bottom, left, right) = (&w.walls[0], &w.walls[2], &w.walls[3]);
+    assert_eq!(
+        bottom.normal_control,
+        AxisControl::Velocity {
+            speed: b.platen_speed
+        }
+    );
+    assert_eq!(
+        left.tangential_control,
+        AxisControl::Velocity {
+            speed: b.platen_speed
+        }
+    );
+    assert_eq!(
+        right.tangential_control,
+        AxisControl::Velocity {
+            speed: -b.platen_speed
+        }
+    );
 }

@@ -145,6 +145,10 @@ pub struct TestConfig {
     pub inertial_number: f64,
     /// … unless this axial strain rate (1/s) is > 0.
     pub axial_strain_rate: f64,
+    /// The platen speeds up smoothly from rest over this much axial strain (0 = no ramp; an
+    /// abrupt start sends a compression wave of ≈ ρ c v through the specimen).
+    #[serde(default)]
+    pub ramp_strain: f64,
     /// Servo relaxation factor α of the lateral walls.
     pub servo_relaxation: f64,
     /// Record every this much axial strain.
@@ -348,6 +352,12 @@ impl Config {
             );
         }
         non_negative("test.axial_strain_rate", t.axial_strain_rate)?;
+        if !(t.ramp_strain >= 0.0 && t.ramp_strain < t.max_axial_strain) {
+            bail!(
+                "test.ramp_strain must lie in [0, test.max_axial_strain), got {}",
+                t.ramp_strain
+            );
+        }
         if t.axial_strain_rate == 0.0 {
             positive("test.inertial_number", t.inertial_number)?;
         }

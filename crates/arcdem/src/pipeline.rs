@@ -858,6 +858,7 @@ impl Pipeline {
                     pressure,
                     max_axial_strain: t.max_axial_strain,
                     strain_rate: rate,
+                    ramp_strain: t.ramp_strain,
                     relaxation: t.servo_relaxation,
                     local_damping: c.run.local_damping,
                     record_strain: t.record_strain,
@@ -1054,6 +1055,13 @@ fn summary(
         .map(|x| x.volumetric_strain)
         .fold(f64::NEG_INFINITY, f64::max);
     let quasi = max_i < QUASI_STATIC_INERTIAL_NUMBER;
+    let imbalance: Vec<f64> = rec
+        .iter()
+        .skip(1)
+        .map(|x| x.vertical_imbalance().abs())
+        .collect();
+    let max_imb = imbalance.iter().copied().fold(0.0, f64::max);
+    let mean_imb = imbalance.iter().sum::<f64>() / imbalance.len().max(1) as f64;
     serde_json::json!({
         "peak_stress_ratio_wall": r,
         "peak_friction_angle_wall_deg": friction_angle(r).to_degrees(),
@@ -1081,6 +1089,8 @@ fn summary(
             format!("NOT quasi-static: the inertial number reached {max_i:.2e} > {QUASI_STATIC_INERTIAL_NUMBER}; lower test.inertial_number")
         },
         "max_sigma3_servo_error": servo_err,
+        "max_vertical_wall_imbalance": max_imb,
+        "mean_vertical_wall_imbalance": mean_imb,
         "max_axial_strain": b.params.max_axial_strain,
         "records": rec.len(),
         "steps": world.step_index,

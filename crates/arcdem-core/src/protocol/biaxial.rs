@@ -75,6 +75,12 @@ pub struct BiaxialParams {
     pub max_axial_strain: f64,
     /// Axial strain rate ε̇ (1/s).
     pub strain_rate: f64,
+    /// The platen speeds up smoothly from rest over this much axial strain (0 = starts at
+    /// full speed). A platen started at speed v sends a compression wave of stress ≈ ρ_b c v
+    /// through the specimen (ρ_b bulk density, c wave speed): at v = 0.6 m/s on the 240 mm
+    /// specimen that is 3.6 σ3, and it compacted the specimen before the test began.
+    #[serde(default)]
+    pub ramp_strain: f64,
     /// Servo relaxation factor α.
     pub relaxation: f64,
     /// Local damping α_d.
@@ -134,6 +140,18 @@ pub struct BiaxialRecord {
     pub wall_shear: [f64; 4],
 }
 
+impl BiaxialRecord {
+    /// Net vertical force of the walls on the specimen over the axial force,
+    /// ((σ_bottom − σ_top) W − T_left + T_right)/(σ1 W): the platens' normal forces and the
+    /// laterals' friction balance in a quasi-static test (0); a stress wave or an
+    /// accelerating specimen shows here.
+    pub fn vertical_imbalance(&self) -> f64 {
+        let [sb, st, _, _] = self.wall_stress;
+        let [_, _, tl, tr] = self.wall_shear;
+        ((sb - st) * self.width - tl + tr) / (self.sigma1 * self.width)
+    }
+}
+
 /// A biaxial shear in progress (with the world, a checkpoint).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Biaxial {
@@ -145,8 +163,11 @@ pub struct Biaxial {
     pub area0: f64,
     /// Solid area A_s (m²).
     pub solid_area: f64,
-    /// Platen speed v = ε̇ H0 (m/s).
+    /// Platen speed v = ε̇ H0 (m/s), reached after the ramp.
     pub platen_speed: f64,
+    /// Duration of the speed ramp t_r = 2 ε_r H0 / v (s); the smoothstep ramp covers ε_r.
+    #[serde(default)]
+    pub ramp_time: f64,
     /// Simulated time at the start (s).
     pub start_time: f64,
     /// Records so far.
@@ -202,16 +223,46 @@ impl Biaxial {
         world.params.damping_mode = LocalDamping::All;
         world.params.gravity = crate::Vec2::ZERO;
         set_servo_targets(world, params.pressure);
-        Biaxial {
+        let b = Biaxial {
             h0: ws.height,
             area0: ws.area(),
             solid_area: solid_area(world),
             platen_speed: v,
+            ramp_time: if v > 0.0 {
+                2.0 * params.ramp_strain * ws.height / v
+            } else {
+                0.0
+            },
             start_time: world.time,
             records: Vec::new(),
             next_record: 0.0,
             done: false,
             params,
+        };
+        b.set_platen_speed(world);
+        b
+    }
+
+    /// Fraction of the full platen speed now: the smoothstep s(x) = x²(3 − 2x) of
+    /// x = (t − t0)/t_r, so that speed and acceleration start from zero without a jump in the
+    /// speed; ∫₀¹ s = ½, so the ramp covers ε_r of axial strain.
+    pub fn speed_fraction(&self, world: &World) -> f64 {
+        if self.ramp_time <= 0.0 {
+            return 1.0;
+        }
+        let x = ((world.time - self.start_time) / self.ramp_time).clamp(0.0, 1.0);
+        x * x * (3.0 - 2.0 * x)
+    }
+
+    /// Set the prescribed wall speeds for the coming step (bottom platen, and the laterals'
+    /// vertical motion in Rigid A) from the ramp.
+    fn set_platen_speed(&self, world: &mut World) {
+        let v = self.platen_speed * self.speed_fraction(world);
+        let w = &mut world.walls;
+        w[BOTTOM].normal_control = AxisControl::Velocity { speed: v };
+        if self.params.boundary == Boundary::RigidA {
+            w[LEFT].tangential_control = AxisControl::Velocity { speed: v };
+            w[RIGHT].tangential_control = AxisControl::Velocity { speed: -v };
         }
     }
 
@@ -229,8 +280,9 @@ impl Biaxial {
         let ws = WallStresses::of(world);
         let area = ws.area();
         let p = 0.5 * (ws.sigma1 + ws.sigma3);
+        let rate = self.params.strain_rate * self.speed_fraction(world);
         let inertial = if p > 0.0 {
-            self.params.strain_rate * self.params.mean_size / (p / self.params.density).sqrt()
+            rate * self.params.mean_size / (p / self.params.density).sqrt()
         } else {
             f64::INFINITY
         };
@@ -267,6 +319,9 @@ impl Biaxial {
                 return Ok(());
             }
             set_servo_targets(world, self.params.pressure);
+            if self.ramp_time > 0.0 {
+                self.set_platen_speed(world);
+            }
             world.params.damping_frame = mean_deformation(world);
             world.step()?;
             let eps = self.axial_strain(world);
