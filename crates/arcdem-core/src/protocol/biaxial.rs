@@ -78,7 +78,7 @@ pub struct BiaxialParams {
     /// The platen speeds up smoothly from rest over this much axial strain (0 = starts at
     /// full speed). A platen started at speed v sends a compression wave of stress ≈ ρ_b c v
     /// through the specimen (ρ_b bulk density, c wave speed): at v = 0.6 m/s on the 240 mm
-    /// specimen that is 3.6 σ3, and it compacted the specimen before the test began.
+    /// specimen that is 3.6 σ3 at the bottom platen while the top still reads σ3.
     #[serde(default)]
     pub ramp_strain: f64,
     /// Servo relaxation factor α.
