@@ -345,6 +345,16 @@ impl Pipeline {
         };
         if let Some(path) = reuse {
             let saved: SavedWorld<SpecimenInfo> = SavedWorld::load(&path, "arcdem-specimen")?;
+            // a loaded specimen keeps the law (and time step) it was consolidated with: a
+            // different [contact.law] in the config would be ignored silently, so refuse it
+            if saved.law != self.law {
+                bail!(
+                    "{}: this specimen was consolidated with the contact law {:?}, but [contact.law] says {:?}; a saved specimen keeps its own law, so make [contact.law] match the file or make a new specimen",
+                    path.display(),
+                    saved.law,
+                    self.law
+                );
+            }
             let w = saved.world()?;
             return self.after_specimen(goal, (w, saved.info));
         }

@@ -333,6 +333,30 @@ fn bad_input_names_the_key() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A saved specimen keeps the law it was consolidated with: a config whose [contact.law] differs
+/// is refused (it would be ignored), naming the file and both laws.
+#[test]
+fn saved_specimen_with_another_law_is_refused() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/data/oval10k.json.gz");
+    let dir = std::env::temp_dir().join(format!("arcdem-law-{}", std::process::id()));
+    let out = arcdem()
+        .args(["run", "--quiet", "--preset", "paper", "--out"])
+        .arg(&dir)
+        .args(["--set", &format!("specimen.file={spec}")])
+        .args(["--set", "contact.law.area_stiffness=1e12"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("oval10k.json.gz")
+            && err.contains("[contact.law]")
+            && err.contains("1000000000000"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn presets_print_and_bench_prints_json() {
     for preset in ["default", "paper"] {
