@@ -106,8 +106,7 @@ pub fn oval10k(from: Option<&Path>) -> Result<World> {
             "the shipped OVAL10K pack".to_string(),
         ),
     };
-    let (format, _) = crate::files::sniff(&text, &origin)?;
-    let saved: SavedWorld<serde_json::Value> = SavedWorld::parse(&text, &origin, &format)?;
+    let saved: SavedWorld<serde_json::Value> = SavedWorld::parse_any(&text, &origin)?;
     saved.world()
 }
 

@@ -82,8 +82,18 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
     /// Parse the text of a saved world (`origin` names it in errors) and check its format
     /// name and version.
     pub fn parse(text: &str, origin: &str, format: &str) -> Result<Self> {
+        Self::parse_checked(text, origin, Some(format))
+    }
+
+    /// [`SavedWorld::parse`] for a saved world of any format (a pack, a specimen, a
+    /// checkpoint), its version still checked.
+    pub fn parse_any(text: &str, origin: &str) -> Result<Self> {
+        Self::parse_checked(text, origin, None)
+    }
+
+    fn parse_checked(text: &str, origin: &str, format: Option<&str>) -> Result<Self> {
         let (found, v) = sniff(text, origin)?;
-        if found != format {
+        if let Some(format) = format.filter(|f| *f != found) {
             bail!(
                 "{}: expected an {format} file, found format \"{found}\"",
                 origin
@@ -95,7 +105,7 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
                 origin
             );
         }
-        serde_json::from_str(text).with_context(|| format!("{}: malformed {format}", origin))
+        serde_json::from_str(text).with_context(|| format!("{}: malformed {found}", origin))
     }
 
     /// Rebuild the world.
@@ -108,7 +118,7 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
 
 /// The `format` name and `version` of a saved world's text ("" and 0 where absent), read
 /// without building the document (a tree of a 10 000-particle file would take ~20 MB).
-pub fn sniff(text: &str, origin: &str) -> Result<(String, u64)> {
+fn sniff(text: &str, origin: &str) -> Result<(String, u64)> {
     #[derive(serde::Deserialize)]
     struct Head {
         #[serde(default)]

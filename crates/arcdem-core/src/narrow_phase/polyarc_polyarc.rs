@@ -31,9 +31,9 @@ fn arc_arc_crossings(
     if d2 >= rs * rs || d2 <= rd * rd {
         return; // apart, or one circle inside the other: the two circles do not cross
     }
-    let dist = d2.sqrt();
-    if dist <= rd.abs() || dist == 0.0 {
-        return;
+    let dist = d2.sqrt(); // > 0: d2 > rd² ≥ 0
+    if dist <= rd.abs() {
+        return; // round-off of the square root at the nested limit
     }
     let nrm = d / dist;
     // s = r_i − a computed without cancellation; h² = s (2 r_i − s)

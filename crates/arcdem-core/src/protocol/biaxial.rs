@@ -199,21 +199,19 @@ impl Biaxial {
             max_speed: 2.0 * v,
             memory: 1e-3,
         };
+        // the bottom platen's speed, and in Rigid A the laterals' vertical one, come from the
+        // ramp (`set_platen_speed` below)
         let w = &mut world.walls;
-        w[BOTTOM].normal_control = AxisControl::Velocity { speed: v };
         w[TOP].normal_control = AxisControl::Velocity { speed: 0.0 };
         w[BOTTOM].tangential_control = free(v);
         w[TOP].tangential_control = free(v);
         for k in [LEFT, RIGHT] {
             w[k].normal_control = lateral;
-            // the tangent of the left wall is +y, of the right wall −y
-            let up = if k == LEFT { v } else { -v };
-            w[k].tangential_control = match params.boundary {
-                Boundary::RigidA => AxisControl::Velocity { speed: up },
+            if params.boundary == Boundary::RigidB {
                 // free laterals may move faster than the platen, so that the speed limit
                 // never holds a shear force on them
-                Boundary::RigidB => free(4.0 * v),
-            };
+                w[k].tangential_control = free(4.0 * v);
+            }
         }
         for wall in w.iter_mut() {
             wall.friction = params.wall_friction;
@@ -255,7 +253,8 @@ impl Biaxial {
     }
 
     /// Set the prescribed wall speeds for the coming step (bottom platen, and the laterals'
-    /// vertical motion in Rigid A) from the ramp.
+    /// vertical motion in Rigid A: the tangent of the left wall is +y, of the right wall −y)
+    /// from the ramp.
     fn set_platen_speed(&self, world: &mut World) {
         let v = self.platen_speed * self.speed_fraction(world);
         let w = &mut world.walls;
