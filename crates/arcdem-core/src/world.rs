@@ -990,6 +990,35 @@ impl World {
         }
     }
 
+    /// Power dissipated by local damping now (W/m, ≥ 0): α Σ (|F_x||u_x| + |F_y||u_y| + |M||ω|)
+    /// over the damped particles, with F, M the unbalanced force and torque of the last step and
+    /// u the velocity relative to the damping frame. In a quasi-static test it is a small fraction
+    /// of the power the walls put in; a large fraction means the damping carries load (a drag on
+    /// the specimen's non-affine motion) and the measured strength depends on α and the rate.
+    pub fn local_damping_power(&self) -> f64 {
+        let alpha = self.params.local_damping;
+        if alpha <= 0.0 || self.params.damping_mode == LocalDamping::Off {
+            return 0.0;
+        }
+        let p = &self.particles;
+        let frame = self.params.damping_frame;
+        (0..p.len())
+            .filter(|&i| self.params.damping_mode == LocalDamping::All || p.contacts[i] > 0)
+            .map(|i| {
+                let u = p.vel[i] - frame.at(p.pos[i]);
+                let f = p.force[i];
+                f.x.abs() * u.x.abs() + f.y.abs() * u.y.abs() + p.torque[i].abs() * p.omega[i].abs()
+            })
+            .sum::<f64>()
+            * alpha
+    }
+
+    /// Power the walls put into the particles now (W/m): Σ −F_w · v_w, F_w the force of the
+    /// particles on wall w.
+    pub fn wall_power(&self) -> f64 {
+        self.walls.iter().map(|w| -w.force.dot(w.velocity)).sum()
+    }
+
     /// A hash of the full dynamic state (positions, angles, velocities, spins, wall positions),
     /// bit for bit: equal hashes mean identical states.
     pub fn state_hash(&self) -> u64 {

@@ -335,3 +335,37 @@ fn stress_servo_holds_target_force() {
     );
     assert!(w.walls[lid].velocity.norm() < 1e-4);
 }
+
+#[test]
+fn local_damping_power_of_a_falling_oval_is_alpha_m_g_v() {
+    // a free oval under gravity with local damping α on every particle: the unbalanced force is
+    // m g, the damped acceleration (1 − α) g, and the damping dissipates α m g |v|
+    let alpha = 0.4;
+    let g = 9.81;
+    let params = WorldParams {
+        dt: 1e-5,
+        gravity: Vec2::new(0.0, -g),
+        local_damping: alpha,
+        damping_mode: LocalDamping::All,
+        ..Default::default()
+    };
+    let mut w = World::new(vec![oval(2e-3)], area_law(0.0).build().unwrap(), params);
+    w.add_particle(0, Vec2::ZERO, 0.3, RHO);
+    let m = w.particles.mass[0];
+    for _ in 0..1000 {
+        w.step().unwrap();
+    }
+    let v = w.particles.vel[0].y;
+    // the first step starts at rest (sign(v) = 0: undamped), the other 999 are damped
+    let expected = -g * 1e-5 * (1.0 + (1.0 - alpha) * 999.0);
+    assert!((v / expected - 1.0).abs() < 1e-9, "v = {v} vs {expected}");
+    let p = w.local_damping_power();
+    assert!(
+        (p / (alpha * m * g * v.abs()) - 1.0).abs() < 1e-9,
+        "P = {p}"
+    );
+    assert_eq!(w.wall_power(), 0.0);
+    // undamped, nothing is dissipated
+    w.params.local_damping = 0.0;
+    assert_eq!(w.local_damping_power(), 0.0);
+}

@@ -351,6 +351,28 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
         assert!(r > 1.5, "{boundary:?}: peak ratio {r}");
         let phi = b.peak_friction_angle().unwrap();
         assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-12);
+        // the smoothed peak: a window of 0 is the raw peak; a running mean never exceeds it and
+        // is the mean of the records within the window around its record
+        assert_eq!(b.smoothed_peak(0.0), b.peak());
+        let (ks, rs) = b.smoothed_peak(0.01).unwrap();
+        assert!(
+            rs <= r && rs > 1.5,
+            "{boundary:?}: smoothed peak {rs} vs {r}"
+        );
+        let e = b.records[ks].axial_strain;
+        let near: Vec<f64> = b.records[1..]
+            .iter()
+            .filter(|x| (x.axial_strain - e).abs() <= 0.005 + 1e-12)
+            .map(|x| x.stress_ratio)
+            .collect();
+        assert!(near.len() >= 3);
+        assert!((near.iter().sum::<f64>() / near.len() as f64 - rs).abs() < 1e-12);
+        // local damping dissipates a part, never more than all, of the power the walls put in
+        let d: Vec<f64> = rec.iter().map(|x| x.damping_power_ratio).collect();
+        assert!(
+            d.iter().all(|&x| (0.0..1.0).contains(&x)) && d.iter().any(|&x| x > 0.0),
+            "{boundary:?}: damping power ratios {d:?}"
+        );
     }
     assert!((friction_angle(3.0).to_degrees() - 30.0).abs() < 1e-12);
     assert!((friction_angle(5.828427124746191).to_degrees() - 45.0).abs() < 1e-9);

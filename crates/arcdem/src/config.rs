@@ -19,6 +19,13 @@ pub fn preset(name: &str) -> Result<&'static str> {
     }
 }
 
+/// Keys that a config file may leave out (they have a default); `--set` may add them.
+pub const OPTIONAL_KEYS: [&str; 3] = [
+    "pack.friction_deg",
+    "test.ramp_strain",
+    "test.local_damping",
+];
+
 /// Current config format version.
 pub const VERSION: u32 = 1;
 
@@ -153,6 +160,12 @@ pub struct TestConfig {
     pub servo_relaxation: f64,
     /// Record every this much axial strain.
     pub record_strain: f64,
+    /// Local damping α while shearing (omitted: `run.local_damping`). Local damping opposes
+    /// every particle's motion relative to the mean deformation with α |F|, F its unbalanced
+    /// force: in a shear band that is a drag on the blocks' sliding, so a large α adds a
+    /// rate-dependent overstress to the measured strength (see the README's rate check).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub local_damping: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -160,7 +173,7 @@ pub struct TestConfig {
 pub struct RunConfig {
     /// Time step as a fraction β of the critical time step.
     pub time_step_safety: f64,
-    /// Local damping α during consolidation and shearing.
+    /// Local damping α during consolidation, and during shearing unless `test.local_damping` is given.
     pub local_damping: f64,
     /// Write a checkpoint every this many seconds of wall time.
     pub checkpoint_interval_s: f64,
@@ -195,7 +208,7 @@ impl Config {
                     format!("--set {key}: '{}' is not a section", parts[..i].join("."))
                 })?;
                 if i + 1 == parts.len() {
-                    if !table.contains_key(*p) {
+                    if !table.contains_key(*p) && !OPTIONAL_KEYS.contains(&key) {
                         bail!("--set {key}: unknown key '{key}'");
                     }
                     table.insert(p.to_string(), parsed.clone());
@@ -372,6 +385,9 @@ impl Config {
                 "test.record_strain must lie in (0, test.max_axial_strain), got {}",
                 t.record_strain
             );
+        }
+        if let Some(a) = t.local_damping {
+            fraction("test.local_damping", a)?;
         }
         let r = &self.run;
         if !(r.time_step_safety > 0.0 && r.time_step_safety <= 1.0) {

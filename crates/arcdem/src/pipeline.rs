@@ -870,7 +870,7 @@ impl Pipeline {
                     strain_rate: rate,
                     ramp_strain: t.ramp_strain,
                     relaxation: t.servo_relaxation,
-                    local_damping: c.run.local_damping,
+                    local_damping: t.local_damping.unwrap_or(c.run.local_damping),
                     record_strain: t.record_strain,
                     mean_size: size,
                     density: self.mix.density,
@@ -975,8 +975,11 @@ fn wall_box(world: &World) -> [f64; 4] {
     ]
 }
 
+/// Width (axial strain) of the running mean behind the smoothed peak in summary.json.
+pub const SMOOTHING_WINDOW_STRAIN: f64 = 0.005;
+
 /// history.csv: one row per record; units in the column names.
-pub const HISTORY_COLUMNS: [&str; 21] = [
+pub const HISTORY_COLUMNS: [&str; 22] = [
     "step",
     "time_s",
     "axial_strain",
@@ -998,6 +1001,7 @@ pub const HISTORY_COLUMNS: [&str; 21] = [
     "shear_top_n_per_m",
     "shear_left_n_per_m",
     "shear_right_n_per_m",
+    "damping_power_ratio",
 ];
 
 fn write_history(path: &Path, b: &Biaxial) -> Result<()> {
@@ -1027,6 +1031,7 @@ fn write_history(path: &Path, b: &Biaxial) -> Result<()> {
                 format!("{:.4e}", r.wall_shear[1]),
                 format!("{:.4e}", r.wall_shear[2]),
                 format!("{:.4e}", r.wall_shear[3]),
+                format!("{:.4e}", r.damping_power_ratio),
             ]
         })
         .collect();
@@ -1042,6 +1047,9 @@ fn summary(
 ) -> serde_json::Value {
     let peak = b.peak();
     let (k, r) = peak.unwrap_or((0, f64::NAN));
+    let (ks, rs) = b
+        .smoothed_peak(SMOOTHING_WINDOW_STRAIN)
+        .unwrap_or((0, f64::NAN));
     let rec = &b.records;
     let max_i = rec
         .iter()
@@ -1072,10 +1080,21 @@ fn summary(
         .collect();
     let max_imb = imbalance.iter().copied().fold(0.0, f64::max);
     let mean_imb = imbalance.iter().sum::<f64>() / imbalance.len().max(1) as f64;
+    let mean_damping = rec
+        .iter()
+        .skip(1)
+        .map(|x| x.damping_power_ratio)
+        .sum::<f64>()
+        / (rec.len().max(2) - 1) as f64;
     serde_json::json!({
         "peak_stress_ratio_wall": r,
         "peak_friction_angle_wall_deg": friction_angle(r).to_degrees(),
         "axial_strain_at_peak_wall": rec.get(k).map(|x| x.axial_strain),
+        "peak_stress_ratio_wall_smoothed": rs,
+        "peak_friction_angle_wall_smoothed_deg": friction_angle(rs).to_degrees(),
+        "axial_strain_at_smoothed_peak_wall": rec.get(ks).map(|x| x.axial_strain),
+        "smoothing_window_strain": SMOOTHING_WINDOW_STRAIN,
+        "mean_damping_power_ratio": mean_damping,
         "residual_stress_ratio_wall": residual,
         "max_contraction_volumetric_strain": min_ev,
         "final_volumetric_strain": last.map(|x| x.volumetric_strain),

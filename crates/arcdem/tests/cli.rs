@@ -297,6 +297,7 @@ fn bad_input_names_the_key() {
         ("particles.count=0", "particles.count"),
         ("test.max_axial_strain=0.9", "test.max_axial_strain"),
         ("test.ramp_strain=0.5", "test.ramp_strain"),
+        ("test.local_damping=1.2", "test.local_damping"),
         ("specimen.nonsense=1", "specimen.nonsense"),
         ("particles.colour=3", "particles.colour"),
         ("contact.friction_deg=95", "contact.friction_deg"),

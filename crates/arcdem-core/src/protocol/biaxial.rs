@@ -129,6 +129,10 @@ pub struct BiaxialRecord {
     pub inertial_number: f64,
     /// Unbalanced-force ratio.
     pub unbalanced_ratio: f64,
+    /// Power dissipated by local damping over the power the walls put in
+    /// ([`World::local_damping_power`] / [`World::wall_power`]; 0 when no power goes in).
+    #[serde(default)]
+    pub damping_power_ratio: f64,
     /// Width W (m).
     pub width: f64,
     /// Height H (m).
@@ -298,6 +302,14 @@ impl Biaxial {
             coordination_number: coordination_number(world),
             inertial_number: inertial,
             unbalanced_ratio: world.unbalanced_force_ratio(),
+            damping_power_ratio: {
+                let input = world.wall_power();
+                if input > 0.0 {
+                    world.local_damping_power() / input
+                } else {
+                    0.0
+                }
+            },
             width: ws.width,
             height: ws.height,
             wall_stress: ws.wall,
@@ -341,6 +353,29 @@ impl Biaxial {
             .enumerate()
             .skip(1)
             .map(|(k, r)| (k, r.stress_ratio))
+            .fold(None, |best, (k, r)| match best {
+                Some((_, b)) if b >= r => best,
+                _ => Some((k, r)),
+            })
+    }
+
+    /// The peak of the running mean of σ1/σ3 over a window of `window` axial strain centred on
+    /// each record (records after the first): (index, mean ratio). A dense specimen's ratio
+    /// fluctuates by a few per cent from record to record (force-chain collapses), so the raw
+    /// [`Biaxial::peak`] is the largest fluctuation on the hardening plateau; the smoothed peak is
+    /// the robust number to compare runs by. A window of 0 gives the raw peak.
+    pub fn smoothed_peak(&self, window: f64) -> Option<(usize, f64)> {
+        let rec = &self.records;
+        let half = 0.5 * window + 1e-12;
+        (1..rec.len())
+            .map(|k| {
+                let e = rec[k].axial_strain;
+                let (sum, n) = rec[1..]
+                    .iter()
+                    .filter(|r| (r.axial_strain - e).abs() <= half)
+                    .fold((0.0, 0usize), |(s, n), r| (s + r.stress_ratio, n + 1));
+                (k, sum / n as f64)
+            })
             .fold(None, |best, (k, r)| match best {
                 Some((_, b)) if b >= r => best,
                 _ => Some((k, r)),
