@@ -287,7 +287,29 @@ impl Pipeline {
         }
         self.clock = Instant::now();
         match pending {
-            Some((Stage::Shear { specimen, biaxial }, world)) => {
+            Some((
+                Stage::Shear {
+                    specimen,
+                    mut biaxial,
+                },
+                world,
+            )) => {
+                if self.changed {
+                    // a changed test.max_axial_strain extends (or ends) the test, a changed
+                    // test.record_strain the recording from here on; the loading itself
+                    // (rate, ramp, damping, boundary) stays the checkpoint's
+                    let t = &self.cfg.test;
+                    let eps = biaxial.axial_strain(&world);
+                    if t.max_axial_strain <= eps {
+                        bail!(
+                            "test.max_axial_strain = {} but this run is at ε1 = {eps:.4} already",
+                            t.max_axial_strain
+                        );
+                    }
+                    biaxial.params.max_axial_strain = t.max_axial_strain;
+                    biaxial.params.record_strain = t.record_strain;
+                    biaxial.done = false;
+                }
                 return self.shear(goal, world, specimen, Some(biaxial));
             }
             Some((Stage::Consolidation { mut consolidation }, world)) => {

@@ -225,6 +225,52 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .unwrap();
     assert!(!out.status.success(), "a folder without a finished run");
     assert!(String::from_utf8_lossy(&out.stderr).contains("summary.json"));
+    // a stopped run extended on resuming: the records before the stop are the uninterrupted
+    // run's, and the test goes on to the new test.max_axial_strain
+    let ext = root.join("ext");
+    let out = arcdem()
+        .args(&args)
+        .arg("--out")
+        .arg(&ext)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let out = arcdem()
+        .args(["resume", "--quiet", "--set", "test.max_axial_strain=0.0001"])
+        .arg(&ext)
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "a limit below the current strain");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("test.max_axial_strain"));
+    let out = arcdem()
+        .args(["resume", "--quiet", "--set", "test.max_axial_strain=0.03"])
+        .arg(&ext)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let longer = std::fs::read_to_string(ext.join("history.csv")).unwrap();
+    let before: Vec<&str> = history
+        .lines()
+        .filter(|l| {
+            l.split(',')
+                .next()
+                .and_then(|x| x.parse::<u64>().ok())
+                .is_some_and(|step| step < steps - 3000)
+        })
+        .collect();
+    assert!(before.len() > 5);
+    let rows: Vec<&str> = longer.lines().skip(1).collect();
+    assert_eq!(&rows[..before.len()], &before[..]);
+    let last: f64 = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(last >= 0.03 - 1e-9, "extended run ends at ε1 = {last}");
+    assert_eq!(json(ext.join("summary.json"))["max_axial_strain"], 0.03);
     // a finished folder has nothing to resume
     let out = arcdem()
         .arg("resume")
