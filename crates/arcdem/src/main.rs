@@ -193,7 +193,23 @@ fn real_main() -> Result<i32> {
             let origin = dir.join("config.toml").display().to_string();
             let cfg = config::Config::with_overrides(&text, &origin, &sets)?;
             if !sets.is_empty() {
-                eprintln!("resuming with changed settings ({}): the result will differ from an uninterrupted run", sets.join(", "));
+                // keys that only say where to stop, what to record and when to checkpoint
+                let bookkeeping = [
+                    "test.max_axial_strain",
+                    "test.record_strain",
+                    "run.checkpoint_interval_s",
+                ];
+                if sets
+                    .iter()
+                    .all(|s| bookkeeping.iter().any(|k| s.starts_with(&format!("{k}="))))
+                {
+                    eprintln!(
+                        "resuming with changed settings ({}): the physics is unchanged",
+                        sets.join(", ")
+                    );
+                } else {
+                    eprintln!("resuming with changed settings ({}): the result will differ from an uninterrupted run", sets.join(", "));
+                }
                 output::write_atomic(
                     &dir.join("config.toml"),
                     toml::to_string_pretty(&cfg)?.as_bytes(),
