@@ -956,10 +956,7 @@ impl Pipeline {
             })
             .collect();
         plots::curves(
-            &[(
-                format!("δ = {}°, {}", c.specimen.tilt_angle_deg, t.boundary),
-                pts,
-            )],
+            &[(format!("δ = {}°, {}", spec.tilt_angle_deg, t.boundary), pts)],
             &format!(
                 "biaxial test, σ3 = {} kPa, e0 = {:.3}, φp = {:.1}°",
                 t.confining_pressure_kpa,
@@ -1124,7 +1121,9 @@ fn summary(
         "final_void_ratio": last.map(|x| x.void_ratio),
         "particles": world.particles.len(),
         "boundary": b.params.boundary.name(),
-        "tilt_angle_deg": c.specimen.tilt_angle_deg,
+        // the specimen's own δ: a loaded specimen.file keeps the δ it was cut at, whatever
+        // specimen.tilt_angle_deg says
+        "tilt_angle_deg": spec.tilt_angle_deg,
         "confining_pressure_kpa": c.test.confining_pressure_kpa,
         "initial_fabric_direction_deg": spec.fabric_direction_deg,
         "initial_fabric_magnitude": spec.fabric_magnitude,
