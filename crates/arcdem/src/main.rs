@@ -210,10 +210,6 @@ fn real_main() -> Result<i32> {
                 } else {
                     eprintln!("resuming with changed settings ({}): the result will differ from an uninterrupted run", sets.join(", "));
                 }
-                output::write_atomic(
-                    &dir.join("config.toml"),
-                    toml::to_string_pretty(&cfg)?.as_bytes(),
-                )?;
             }
             let goal: serde_json::Value = serde_json::from_str(
                 &std::fs::read_to_string(dir.join("job.json")).with_context(|| {

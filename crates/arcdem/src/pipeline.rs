@@ -285,6 +285,21 @@ impl Pipeline {
             let world = saved.world()?;
             pending = Some((saved.info.stage, world));
         }
+        if self.changed {
+            // a changed config is checked against the checkpoint before it replaces the run
+            // folder's config.toml, so that a refused change leaves the folder as it was
+            if let Some((Stage::Shear { biaxial, .. }, world)) = &pending {
+                let eps = biaxial.axial_strain(world);
+                let max = self.cfg.test.max_axial_strain;
+                if max <= eps {
+                    bail!("test.max_axial_strain = {max} but this run is at ε1 = {eps:.4} already");
+                }
+            }
+            write_atomic(
+                &self.out.join("config.toml"),
+                toml::to_string_pretty(&self.cfg)?.as_bytes(),
+            )?;
+        }
         self.clock = Instant::now();
         match pending {
             Some((
@@ -299,13 +314,6 @@ impl Pipeline {
                     // test.record_strain the recording from here on; the loading itself
                     // (rate, ramp, damping, boundary) stays the checkpoint's
                     let t = &self.cfg.test;
-                    let eps = biaxial.axial_strain(&world);
-                    if t.max_axial_strain <= eps {
-                        bail!(
-                            "test.max_axial_strain = {} but this run is at ε1 = {eps:.4} already",
-                            t.max_axial_strain
-                        );
-                    }
                     biaxial.params.max_axial_strain = t.max_axial_strain;
                     biaxial.params.record_strain = t.record_strain;
                     biaxial.done = false;

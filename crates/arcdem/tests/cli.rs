@@ -242,6 +242,11 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .unwrap();
     assert!(!out.status.success(), "a limit below the current strain");
     assert!(String::from_utf8_lossy(&out.stderr).contains("test.max_axial_strain"));
+    let kept = std::fs::read_to_string(ext.join("config.toml")).unwrap();
+    assert!(
+        kept.contains("max_axial_strain = 0.02"),
+        "a refused change must leave config.toml as it was:\n{kept}"
+    );
     let out = arcdem()
         .args(["resume", "--quiet", "--set", "test.max_axial_strain=0.03"])
         .arg(&ext)
