@@ -853,11 +853,7 @@ impl World {
             .with_min_len(MIN_CHUNK)
             .enumerate()
             .for_each(|(i, ((x, v), (th, w)))| {
-                let damp = match mode {
-                    LocalDamping::Off => false,
-                    LocalDamping::All => true,
-                    LocalDamping::Contacting => contacts[i] > 0,
-                } && alpha > 0.0;
+                let damp = alpha > 0.0 && mode.applies(contacts[i]);
                 let mut f = force[i];
                 let mut m = torque[i];
                 if damp {
@@ -997,13 +993,13 @@ impl World {
     /// the specimen's non-affine motion) and the measured strength depends on α and the rate.
     pub fn local_damping_power(&self) -> f64 {
         let alpha = self.params.local_damping;
-        if alpha <= 0.0 || self.params.damping_mode == LocalDamping::Off {
+        if alpha <= 0.0 {
             return 0.0;
         }
         let p = &self.particles;
-        let frame = self.params.damping_frame;
+        let (mode, frame) = (self.params.damping_mode, self.params.damping_frame);
         (0..p.len())
-            .filter(|&i| self.params.damping_mode == LocalDamping::All || p.contacts[i] > 0)
+            .filter(|&i| mode.applies(p.contacts[i]))
             .map(|i| {
                 let u = p.vel[i] - frame.at(p.pos[i]);
                 let f = p.force[i];

@@ -28,6 +28,18 @@ pub enum LocalDamping {
     Contacting,
 }
 
+impl LocalDamping {
+    /// Whether damping acts on a particle with `contacts` contacts.
+    #[inline]
+    pub fn applies(self, contacts: u32) -> bool {
+        match self {
+            LocalDamping::Off => false,
+            LocalDamping::All => true,
+            LocalDamping::Contacting => contacts > 0,
+        }
+    }
+}
+
 /// F_d for one degree of freedom: −α|F| sign(v) (0 when v = 0).
 #[inline]
 pub fn local_damping_force(alpha: f64, force: f64, velocity: f64) -> f64 {
