@@ -26,6 +26,53 @@ pub const OPTIONAL_KEYS: [&str; 3] = [
     "test.local_damping",
 ];
 
+/// Keys that say only where a test stops, how often it records and how often it checkpoints:
+/// `arcdem resume DIR --set` may change them whatever stage the run stopped in, and the physics
+/// of the resumed run is that of an uninterrupted one. (Which other keys a resume may change
+/// depends on the stage: `pipeline::resumable`.)
+pub const BOOKKEEPING_KEYS: [&str; 3] = [
+    "test.max_axial_strain",
+    "test.record_strain",
+    "run.checkpoint_interval_s",
+];
+
+/// The dotted keys (`section.key`) whose values differ between two configs, sorted.
+pub fn changed_keys(a: &Config, b: &Config) -> Result<Vec<String>> {
+    fn flatten(
+        prefix: &str,
+        v: &toml::Value,
+        out: &mut std::collections::BTreeMap<String, String>,
+    ) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, x) in t {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    flatten(&key, x, out);
+                }
+            }
+            other => {
+                out.insert(prefix.to_string(), other.to_string());
+            }
+        }
+    }
+    let (mut fa, mut fb) = (Default::default(), Default::default());
+    flatten("", &toml::Value::try_from(a)?, &mut fa);
+    flatten("", &toml::Value::try_from(b)?, &mut fb);
+    let mut keys: Vec<String> = fa
+        .keys()
+        .chain(fb.keys())
+        .filter(|k| fa.get(*k) != fb.get(*k))
+        .cloned()
+        .collect();
+    keys.sort();
+    keys.dedup();
+    Ok(keys)
+}
+
 /// Current config format version.
 pub const VERSION: u32 = 1;
 
@@ -421,4 +468,34 @@ fn fraction(key: &str, v: f64) -> Result<()> {
         bail!("{key} must lie in [0, 1), got {v}");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn changed_keys_names_exactly_what_an_override_changed() {
+        let base = Config::with_overrides(DEFAULT_CONFIG, "default", &[]).unwrap();
+        let same = Config::with_overrides(DEFAULT_CONFIG, "default", &[]).unwrap();
+        assert!(changed_keys(&base, &same).unwrap().is_empty());
+        let sets = [
+            "test.max_axial_strain=0.07".to_string(),
+            "contact.law.tangential_ratio=0.4".to_string(),
+        ];
+        let other = Config::with_overrides(DEFAULT_CONFIG, "default", &sets).unwrap();
+        assert_eq!(
+            changed_keys(&base, &other).unwrap(),
+            ["contact.law.tangential_ratio", "test.max_axial_strain"]
+        );
+        // an override that repeats the file's value changes nothing
+        let v = base.test.max_axial_strain;
+        let again = Config::with_overrides(
+            DEFAULT_CONFIG,
+            "default",
+            &[format!("test.max_axial_strain={v}")],
+        )
+        .unwrap();
+        assert!(changed_keys(&base, &again).unwrap().is_empty());
+    }
 }

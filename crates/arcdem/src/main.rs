@@ -192,25 +192,16 @@ fn real_main() -> Result<i32> {
             })?;
             let origin = dir.join("config.toml").display().to_string();
             let cfg = config::Config::with_overrides(&text, &origin, &sets)?;
-            if !sets.is_empty() {
-                // keys that only say where to stop, what to record and when to checkpoint
-                let bookkeeping = [
-                    "test.max_axial_strain",
-                    "test.record_strain",
-                    "run.checkpoint_interval_s",
-                ];
-                if sets
-                    .iter()
-                    .all(|s| bookkeeping.iter().any(|k| s.starts_with(&format!("{k}="))))
-                {
-                    eprintln!(
-                        "resuming with changed settings ({}): the physics is unchanged",
-                        sets.join(", ")
-                    );
-                } else {
-                    eprintln!("resuming with changed settings ({}): the result will differ from an uninterrupted run", sets.join(", "));
+            let changed = if sets.is_empty() {
+                Vec::new()
+            } else {
+                let before = config::Config::with_overrides(&text, &origin, &[])?;
+                let changed = config::changed_keys(&before, &cfg)?;
+                if changed.is_empty() {
+                    eprintln!("resume --set: {} changes nothing", sets.join(", "));
                 }
-            }
+                changed
+            };
             let goal: serde_json::Value = serde_json::from_str(
                 &std::fs::read_to_string(dir.join("job.json")).with_context(|| {
                     format!("{} is not a run folder (no job.json)", dir.display())
@@ -218,7 +209,7 @@ fn real_main() -> Result<i32> {
             )?;
             let goal: pipeline::Goal = serde_json::from_value(goal["goal"].clone())?;
             let mut p = pipeline::Pipeline::new(cfg, &dir, quiet, None)?;
-            p.changed = !sets.is_empty();
+            p.changed = changed;
             let outcome = p.execute(goal, true)?;
             report(outcome, &dir)
         }

@@ -7,7 +7,7 @@
 //! stopped and repeats an uninterrupted run bit for bit. Finished stages leave `pack.json` and
 //! `specimen.json`, which later runs can reuse (`pack.file`, `specimen.file`).
 
-use crate::config::Config;
+use crate::config::{self, Config};
 use crate::files::SavedWorld;
 use crate::output::{csv_bytes, write_atomic};
 use crate::plots::{self, Colouring};
@@ -132,8 +132,10 @@ pub struct Pipeline {
     pub out: PathBuf,
     pub quiet: bool,
     pub stop_at_step: Option<u64>,
-    /// Resumed with `--set`: the stage in the checkpoint takes the new contact settings.
-    pub changed: bool,
+    /// Resumed with `--set`: the keys whose values differ from the run folder's config.toml
+    /// (`config::changed_keys`); empty for a plain resume. Each must be `resumable` in the
+    /// checkpoint's stage.
+    pub changed: Vec<String>,
     mix: ParticleMix,
     law: LawSpec,
     wall_time: f64,
@@ -141,6 +143,53 @@ pub struct Pipeline {
 }
 
 const CHECKPOINT: &str = "checkpoint.json";
+
+/// May `arcdem resume --set` change `key` in a run stopped in `stage`? What the stage's
+/// checkpoint has fixed may not change: the grains, the container and the pouring of a pack;
+/// the pressure, friction and damping of a consolidation under way; the whole loading of a shear
+/// under way. Such a change would be written into config.toml and then ignored (or, worse, used
+/// by the later stages only), so it is refused. The limits and criteria that the stage re-reads
+/// on resuming may change, and so may everything that only later stages use.
+/// `config::BOOKKEEPING_KEYS` may always change.
+fn resumable(stage: &Stage, key: &str) -> bool {
+    if config::BOOKKEEPING_KEYS.contains(&key) {
+        return true;
+    }
+    let one_of = |keys: &[&str]| keys.contains(&key);
+    // the test's keys that only the shearing reads
+    let shear_only = [
+        "test.boundary",
+        "test.inertial_number",
+        "test.axial_strain_rate",
+        "test.ramp_strain",
+        "test.local_damping",
+    ];
+    match stage {
+        Stage::Shear { .. } => false,
+        Stage::Consolidation { .. } => {
+            one_of(&shear_only)
+                || one_of(&[
+                    "specimen.max_time_s",
+                    "specimen.stress_tolerance",
+                    "specimen.unbalanced_ratio",
+                    "specimen.max_mean_speed_mm_s",
+                ])
+        }
+        Stage::Pack { .. } => {
+            one_of(&[
+                "pack.max_time_s",
+                "pack.settle_kinetic_ratio",
+                "pack.settle_unbalanced_ratio",
+                "pack.stiffness_scale",
+                "pack.damping_ratio",
+                "run.time_step_safety",
+                "run.local_damping",
+            ]) || key.starts_with("contact.law.")
+                || (key.starts_with("specimen.") && key != "specimen.file")
+                || key.starts_with("test.")
+        }
+    }
+}
 
 fn deg(x: f64) -> f64 {
     x.to_degrees()
@@ -159,7 +208,7 @@ impl Pipeline {
             out: out.to_path_buf(),
             quiet,
             stop_at_step,
-            changed: false,
+            changed: Vec::new(),
             mix,
             law,
             wall_time: 0.0,
@@ -285,9 +334,47 @@ impl Pipeline {
             let world = saved.world()?;
             pending = Some((saved.info.stage, world));
         }
-        if self.changed {
+        if !self.changed.is_empty() {
             // a changed config is checked against the checkpoint before it replaces the run
             // folder's config.toml, so that a refused change leaves the folder as it was
+            if let Some((stage, _)) = &pending {
+                let fixed: Vec<&str> = self
+                    .changed
+                    .iter()
+                    .map(String::as_str)
+                    .filter(|k| !resumable(stage, k))
+                    .collect();
+                if !fixed.is_empty() {
+                    let name = match stage {
+                        Stage::Pack { .. } => "pouring the master pack",
+                        Stage::Consolidation { .. } => "consolidating",
+                        Stage::Shear { .. } => "shearing",
+                    };
+                    bail!(
+                        "resume --set {}: this run stopped while {name}, and its checkpoint fixes {}; start a new run (arcdem run CONFIG --set ...) to change {}",
+                        fixed.join(", "),
+                        if fixed.len() == 1 { "that value" } else { "those values" },
+                        if fixed.len() == 1 { "it" } else { "them" },
+                    );
+                }
+                if !self.quiet {
+                    if self
+                        .changed
+                        .iter()
+                        .all(|k| config::BOOKKEEPING_KEYS.contains(&k.as_str()))
+                    {
+                        eprintln!(
+                            "resuming with changed settings ({}): the physics is unchanged",
+                            self.changed.join(", ")
+                        );
+                    } else {
+                        eprintln!(
+                            "resuming with changed settings ({}): the result will differ from an uninterrupted run",
+                            self.changed.join(", ")
+                        );
+                    }
+                }
+            }
             if let Some((Stage::Shear { biaxial, .. }, world)) = &pending {
                 let eps = biaxial.axial_strain(world);
                 let max = self.cfg.test.max_axial_strain;
@@ -309,10 +396,10 @@ impl Pipeline {
                 },
                 world,
             )) => {
-                if self.changed {
+                if !self.changed.is_empty() {
                     // a changed test.max_axial_strain extends (or ends) the test, a changed
                     // test.record_strain the recording from here on; the loading itself
-                    // (rate, ramp, damping, boundary) stays the checkpoint's
+                    // (rate, ramp, damping, boundary) stays the checkpoint's: `resumable`
                     let t = &self.cfg.test;
                     biaxial.params.max_axial_strain = t.max_axial_strain;
                     biaxial.params.record_strain = t.record_strain;
@@ -321,7 +408,7 @@ impl Pipeline {
                 return self.shear(goal, world, specimen, Some(biaxial));
             }
             Some((Stage::Consolidation { mut consolidation }, world)) => {
-                if self.changed {
+                if !self.changed.is_empty() {
                     // new limits and criteria from the changed config; a stage that gave up
                     // at its time limit goes on
                     let s = &self.cfg.specimen;
@@ -344,7 +431,7 @@ impl Pipeline {
                 };
             }
             Some((Stage::Pack { mut pluviation }, mut world)) => {
-                if self.changed {
+                if !self.changed.is_empty() {
                     let k = &self.cfg.pack;
                     let p = &mut pluviation.params;
                     pluviation.kinetic_limit *= k.settle_kinetic_ratio / p.settle_kinetic_ratio;
@@ -383,6 +470,18 @@ impl Pipeline {
                     path.display(),
                     saved.law,
                     self.law
+                );
+            }
+            // a specimen is consolidated at one confining pressure: shearing it under another
+            // σ3 would start from a state out of equilibrium with the lateral walls
+            let (was, now) = (
+                saved.info.confining_pressure_kpa,
+                self.cfg.test.confining_pressure_kpa,
+            );
+            if (was - now).abs() > 1e-9 * was.abs().max(now.abs()) {
+                bail!(
+                    "{}: this specimen was consolidated at {was} kPa, but test.confining_pressure_kpa = {now}; set it to {was}, or make a specimen at {now} kPa from the master pack (pack.file, arcdem specimen)",
+                    path.display()
                 );
             }
             let w = saved.world()?;

@@ -247,12 +247,45 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         kept.contains("max_axial_strain = 0.02"),
         "a refused change must leave config.toml as it was:\n{kept}"
     );
+    // the loading of a shear under way is the checkpoint's: a new rate is refused, not
+    // written into config.toml and ignored
     let out = arcdem()
-        .args(["resume", "--quiet", "--set", "test.max_axial_strain=0.03"])
+        .args(["resume", "--quiet", "--set", "test.inertial_number=0.0001"])
+        .arg(&ext)
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "a new loading rate in a shear under way"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("test.inertial_number") && err.contains("shearing"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(ext.join("config.toml")).unwrap(),
+        kept
+    );
+    // a specimen consolidated at one σ3 is not sheared under another
+    let mut other = vec!["run", "--quiet", "--set", &spec_file];
+    other.extend(TINY);
+    let out = arcdem()
+        .args(&other)
+        .args(["--set", "test.confining_pressure_kpa=100", "--out"])
+        .arg(root.join("other-pressure"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "a specimen sheared under another σ3");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("test.confining_pressure_kpa"), "{err}");
+    let out = arcdem()
+        .args(["resume", "--set", "test.max_axial_strain=0.03"])
         .arg(&ext)
         .output()
         .unwrap();
     assert_ok(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("the physics is unchanged"));
     let longer = std::fs::read_to_string(ext.join("history.csv")).unwrap();
     let before: Vec<&str> = history
         .lines()
