@@ -62,15 +62,12 @@ pub fn changed_keys(a: &Config, b: &Config) -> Result<Vec<String>> {
     let (mut fa, mut fb) = (Default::default(), Default::default());
     flatten("", &toml::Value::try_from(a)?, &mut fa);
     flatten("", &toml::Value::try_from(b)?, &mut fb);
-    let mut keys: Vec<String> = fa
+    let keys: std::collections::BTreeSet<&String> = fa
         .keys()
         .chain(fb.keys())
         .filter(|k| fa.get(*k) != fb.get(*k))
-        .cloned()
         .collect();
-    keys.sort();
-    keys.dedup();
-    Ok(keys)
+    Ok(keys.into_iter().cloned().collect())
 }
 
 /// Current config format version.

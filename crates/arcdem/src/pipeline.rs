@@ -337,7 +337,7 @@ impl Pipeline {
         if !self.changed.is_empty() {
             // a changed config is checked against the checkpoint before it replaces the run
             // folder's config.toml, so that a refused change leaves the folder as it was
-            if let Some((stage, _)) = &pending {
+            if let Some((stage, world)) = &pending {
                 let fixed: Vec<&str> = self
                     .changed
                     .iter()
@@ -357,29 +357,27 @@ impl Pipeline {
                         if fixed.len() == 1 { "it" } else { "them" },
                     );
                 }
-                if !self.quiet {
-                    if self
-                        .changed
-                        .iter()
-                        .all(|k| config::BOOKKEEPING_KEYS.contains(&k.as_str()))
-                    {
-                        eprintln!(
-                            "resuming with changed settings ({}): the physics is unchanged",
-                            self.changed.join(", ")
-                        );
-                    } else {
-                        eprintln!(
-                            "resuming with changed settings ({}): the result will differ from an uninterrupted run",
-                            self.changed.join(", ")
-                        );
+                if let Stage::Shear { biaxial, .. } = stage {
+                    let eps = biaxial.axial_strain(world);
+                    let max = self.cfg.test.max_axial_strain;
+                    if max <= eps {
+                        bail!("test.max_axial_strain = {max} but this run is at ε1 = {eps:.4} already");
                     }
                 }
-            }
-            if let Some((Stage::Shear { biaxial, .. }, world)) = &pending {
-                let eps = biaxial.axial_strain(world);
-                let max = self.cfg.test.max_axial_strain;
-                if max <= eps {
-                    bail!("test.max_axial_strain = {max} but this run is at ε1 = {eps:.4} already");
+                if !self.quiet {
+                    let bookkeeping = self
+                        .changed
+                        .iter()
+                        .all(|k| config::BOOKKEEPING_KEYS.contains(&k.as_str()));
+                    eprintln!(
+                        "resuming with changed settings ({}): {}",
+                        self.changed.join(", "),
+                        if bookkeeping {
+                            "the physics is unchanged"
+                        } else {
+                            "the result will differ from an uninterrupted run"
+                        }
+                    );
                 }
             }
             write_atomic(
