@@ -144,14 +144,47 @@ pub struct Pipeline {
 
 const CHECKPOINT: &str = "checkpoint.json";
 
-/// May `arcdem resume --set` change `key` in a run stopped in `stage`? What the stage's
-/// checkpoint has fixed may not change: the grains, the container and the pouring of a pack;
-/// the pressure, friction and damping of a consolidation under way; the whole loading of a shear
-/// under way. Such a change would be written into config.toml and then ignored (or, worse, used
-/// by the later stages only), so it is refused. The limits and criteria that the stage re-reads
-/// on resuming may change, and so may everything that only later stages use.
+/// Where a resumed run picks up: the stage its checkpoint stopped in, or, with no checkpoint,
+/// the last thing it saved (a run stopped between a stage's end and the next stage's first
+/// checkpoint goes on from its `specimen.json` or `pack.json`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ResumePoint {
+    Pouring,
+    Poured,
+    Consolidating,
+    Consolidated,
+    Shearing,
+}
+
+impl ResumePoint {
+    fn of(stage: &Stage) -> Self {
+        match stage {
+            Stage::Pack { .. } => ResumePoint::Pouring,
+            Stage::Consolidation { .. } => ResumePoint::Consolidating,
+            Stage::Shear { .. } => ResumePoint::Shearing,
+        }
+    }
+
+    /// "this run …, which fixes …"
+    fn describe(self) -> &'static str {
+        match self {
+            ResumePoint::Pouring => "stopped while pouring the master pack",
+            ResumePoint::Poured => "stopped after saving its master pack (pack.json)",
+            ResumePoint::Consolidating => "stopped while consolidating",
+            ResumePoint::Consolidated => "stopped after saving its specimen (specimen.json)",
+            ResumePoint::Shearing => "stopped while shearing",
+        }
+    }
+}
+
+/// May `arcdem resume --set` change `key` in a run that picks up at `point`? What is already
+/// computed fixes its inputs: the grains, the container and the pouring of a pack; the
+/// pressure, friction and damping of a consolidation; the whole loading of a shear under way.
+/// Such a change would be written into config.toml and then ignored (or, worse, used by the
+/// later stages only), so it is refused. The limits and criteria that a stage under way
+/// re-reads on resuming may change, and so may everything that only later stages use.
 /// `config::BOOKKEEPING_KEYS` may always change.
-fn resumable(stage: &Stage, key: &str) -> bool {
+fn resumable(point: ResumePoint, key: &str) -> bool {
     if config::BOOKKEEPING_KEYS.contains(&key) {
         return true;
     }
@@ -164,9 +197,17 @@ fn resumable(stage: &Stage, key: &str) -> bool {
         "test.ramp_strain",
         "test.local_damping",
     ];
-    match stage {
-        Stage::Shear { .. } => false,
-        Stage::Consolidation { .. } => {
+    // what only the consolidation and later stages read
+    let after_pack = || {
+        one_of(&["run.time_step_safety", "run.local_damping"])
+            || key.starts_with("contact.law.")
+            || (key.starts_with("specimen.") && key != "specimen.file")
+            || key.starts_with("test.")
+    };
+    match point {
+        ResumePoint::Shearing => false,
+        ResumePoint::Consolidated => one_of(&shear_only),
+        ResumePoint::Consolidating => {
             one_of(&shear_only)
                 || one_of(&[
                     "specimen.max_time_s",
@@ -175,18 +216,15 @@ fn resumable(stage: &Stage, key: &str) -> bool {
                     "specimen.max_mean_speed_mm_s",
                 ])
         }
-        Stage::Pack { .. } => {
+        ResumePoint::Poured => after_pack(),
+        ResumePoint::Pouring => {
             one_of(&[
                 "pack.max_time_s",
                 "pack.settle_kinetic_ratio",
                 "pack.settle_unbalanced_ratio",
                 "pack.stiffness_scale",
                 "pack.damping_ratio",
-                "run.time_step_safety",
-                "run.local_damping",
-            ]) || key.starts_with("contact.law.")
-                || (key.starts_with("specimen.") && key != "specimen.file")
-                || key.starts_with("test.")
+            ]) || after_pack()
         }
     }
 }
@@ -335,50 +373,57 @@ impl Pipeline {
             pending = Some((saved.info.stage, world));
         }
         if !self.changed.is_empty() {
-            // a changed config is checked against the checkpoint before it replaces the run
-            // folder's config.toml, so that a refused change leaves the folder as it was
-            if let Some((stage, world)) = &pending {
+            // a changed config is checked against what the run has computed before it
+            // replaces the run folder's config.toml, so that a refused change leaves the
+            // folder as it was. The saved files are those the resume will read: the
+            // folder's own, unless the (unchanged) config names others.
+            let saved = |name: &str, named: &str| named.is_empty() && self.out.join(name).is_file();
+            let point = match &pending {
+                Some((stage, _)) => Some(ResumePoint::of(stage)),
+                None if goal != Goal::Pack && saved("specimen.json", &self.cfg.specimen.file) => {
+                    Some(ResumePoint::Consolidated)
+                }
+                None if saved("pack.json", &self.cfg.pack.file) => Some(ResumePoint::Poured),
+                None => None,
+            };
+            if let Some(point) = point {
                 let fixed: Vec<&str> = self
                     .changed
                     .iter()
                     .map(String::as_str)
-                    .filter(|k| !resumable(stage, k))
+                    .filter(|k| !resumable(point, k))
                     .collect();
                 if !fixed.is_empty() {
-                    let name = match stage {
-                        Stage::Pack { .. } => "pouring the master pack",
-                        Stage::Consolidation { .. } => "consolidating",
-                        Stage::Shear { .. } => "shearing",
-                    };
                     bail!(
-                        "resume --set {}: this run stopped while {name}, and its checkpoint fixes {}; start a new run (arcdem run CONFIG --set ...) to change {}",
+                        "resume --set {}: this run {}, which fixes {}; start a new run (arcdem run CONFIG --set ...) to change {}",
                         fixed.join(", "),
+                        point.describe(),
                         if fixed.len() == 1 { "that value" } else { "those values" },
                         if fixed.len() == 1 { "it" } else { "them" },
                     );
                 }
-                if let Stage::Shear { biaxial, .. } = stage {
-                    let eps = biaxial.axial_strain(world);
-                    let max = self.cfg.test.max_axial_strain;
-                    if max <= eps {
-                        bail!("test.max_axial_strain = {max} but this run is at ε1 = {eps:.4} already");
+            }
+            if let Some((Stage::Shear { biaxial, .. }, world)) = &pending {
+                let eps = biaxial.axial_strain(world);
+                let max = self.cfg.test.max_axial_strain;
+                if max <= eps {
+                    bail!("test.max_axial_strain = {max} but this run is at ε1 = {eps:.4} already");
+                }
+            }
+            if point.is_some() && !self.quiet {
+                let bookkeeping = self
+                    .changed
+                    .iter()
+                    .all(|k| config::BOOKKEEPING_KEYS.contains(&k.as_str()));
+                eprintln!(
+                    "resuming with changed settings ({}): {}",
+                    self.changed.join(", "),
+                    if bookkeeping {
+                        "the physics is unchanged"
+                    } else {
+                        "the result will differ from an uninterrupted run"
                     }
-                }
-                if !self.quiet {
-                    let bookkeeping = self
-                        .changed
-                        .iter()
-                        .all(|k| config::BOOKKEEPING_KEYS.contains(&k.as_str()));
-                    eprintln!(
-                        "resuming with changed settings ({}): {}",
-                        self.changed.join(", "),
-                        if bookkeeping {
-                            "the physics is unchanged"
-                        } else {
-                            "the result will differ from an uninterrupted run"
-                        }
-                    );
-                }
+                );
             }
             write_atomic(
                 &self.out.join("config.toml"),
@@ -460,6 +505,7 @@ impl Pipeline {
         };
         if let Some(path) = reuse {
             let saved: SavedWorld<SpecimenInfo> = SavedWorld::load(&path, "arcdem-specimen")?;
+            self.check_mix(&path, "specimen", &saved.mix)?;
             // a loaded specimen keeps the law (and time step) it was consolidated with: a
             // different [contact.law] in the config would be ignored silently, so refuse it
             if saved.law != self.law {
@@ -496,12 +542,28 @@ impl Pipeline {
         };
         let pack = if let Some(path) = reuse_pack {
             let saved: SavedWorld<PackInfo> = SavedWorld::load(&path, "arcdem-pack")?;
+            self.check_mix(&path, "master pack", &saved.mix)?;
             Some((saved.world()?, saved.info))
         } else {
             let (pl, w) = self.start_pluviation()?;
             self.pluviate(goal, w, pl)?
         };
         self.after_pack(goal, pack)
+    }
+
+    /// A saved pack or specimen keeps its own grains, while the shear takes the mean size (of
+    /// the inertial number) and the density from [particles]: a config describing other grains
+    /// would be half used, so it is refused.
+    fn check_mix(&self, path: &Path, what: &str, mix: &ParticleMix) -> Result<()> {
+        if *mix != self.mix {
+            bail!(
+                "{}: this {what} is made of {}, but [particles] describes {}; a saved {what} keeps its own grains, so make [particles] match the file",
+                path.display(),
+                mix.describe(),
+                self.mix.describe()
+            );
+        }
+        Ok(())
     }
 
     fn stopped(&self) -> Outcome {

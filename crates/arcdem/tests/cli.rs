@@ -309,6 +309,36 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .unwrap();
     assert!(last >= 0.03 - 1e-9, "extended run ends at ε1 = {last}");
     assert_eq!(json(ext.join("summary.json"))["max_axial_strain"], 0.03);
+    // a run stopped after saving its specimen but before shearing's first checkpoint goes on
+    // from specimen.json, which fixes the grains, the pack and the consolidation
+    let cut = root.join("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    for f in ["config.toml", "job.json", "specimen.json"] {
+        std::fs::copy(full.join(f), cut.join(f)).unwrap();
+    }
+    let out = arcdem()
+        .args([
+            "resume",
+            "--quiet",
+            "--set",
+            "specimen.target_void_ratio=0.2",
+        ])
+        .arg(&cut)
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "a new void ratio for a saved specimen"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("specimen.target_void_ratio") && err.contains("specimen.json"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(cut.join("config.toml")).unwrap(),
+        std::fs::read(full.join("config.toml")).unwrap()
+    );
     // a finished folder has nothing to resume
     let out = arcdem()
         .arg("resume")
@@ -418,10 +448,11 @@ fn bad_input_names_the_key() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A saved specimen keeps the law it was consolidated with: a config whose [contact.law] differs
-/// is refused (it would be ignored), naming the file and both laws.
+/// A saved specimen keeps the law it was consolidated with and its grains: a config whose
+/// [contact.law] or [particles] differs is refused (it would be ignored or half used), naming
+/// the file and both.
 #[test]
-fn saved_specimen_with_another_law_is_refused() {
+fn saved_specimen_with_another_law_or_other_grains_is_refused() {
     let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/data/oval10k.json.gz");
     let dir = std::env::temp_dir().join(format!("arcdem-law-{}", std::process::id()));
     let out = arcdem()
@@ -437,6 +468,19 @@ fn saved_specimen_with_another_law_is_refused() {
         err.contains("oval10k.json.gz")
             && err.contains("[contact.law]")
             && err.contains("1000000000000"),
+        "{err}"
+    );
+    let out = arcdem()
+        .args(["run", "--quiet", "--preset", "paper", "--out"])
+        .arg(&dir)
+        .args(["--set", &format!("specimen.file={spec}")])
+        .args(["--set", "particles.density_kg_m3=2650"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("oval10k.json.gz") && err.contains("[particles]") && err.contains("2650"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).ok();

@@ -61,6 +61,32 @@ impl ParticleMix {
         Self::ovals(&[4e-3, 2e-3, 1e-3], 0.5, &[1.0, 1.0, 2.0], 7800.0)
     }
 
+    /// A one-line description in the config's terms (mm, kg/m³), for messages: e.g.
+    /// "ovals 4×2, 2×1, 1×0.5 mm in the number ratio 1:1:2, 7800 kg/m³".
+    pub fn describe(&self) -> String {
+        let mm = |x: f64| format!("{}", (x * 1e6).round() / 1e3);
+        let sizes: Vec<String> = self
+            .classes
+            .iter()
+            .map(|c| match &c.shape {
+                ShapeSpec::Disc { radius } => format!("disc {}", mm(2.0 * radius)),
+                ShapeSpec::Oval { a, b, .. } => format!("oval {}×{}", mm(2.0 * a), mm(2.0 * b)),
+                ShapeSpec::Polyarc { arcs } => format!("{}-arc polyarc", arcs.len()),
+            })
+            .collect();
+        let ratio: Vec<String> = self
+            .classes
+            .iter()
+            .map(|c| format!("{}", c.number_ratio))
+            .collect();
+        format!(
+            "{} mm in the number ratio {}, {} kg/m³",
+            sizes.join(", "),
+            ratio.join(":"),
+            self.density
+        )
+    }
+
     /// The shape specs, in class order.
     pub fn shape_specs(&self) -> Vec<ShapeSpec> {
         self.classes.iter().map(|c| c.shape.clone()).collect()
