@@ -375,15 +375,23 @@ impl Pipeline {
         if !self.changed.is_empty() {
             // a changed config is checked against what the run has computed before it
             // replaces the run folder's config.toml, so that a refused change leaves the
-            // folder as it was. The saved files are those the resume will read: the
-            // folder's own, unless the (unchanged) config names others.
-            let saved = |name: &str, named: &str| named.is_empty() && self.out.join(name).is_file();
+            // folder as it was. A saved specimen.json or pack.json in the folder is what the
+            // run computed, unless its config named a file to load instead (then the folder
+            // holds no such file of its own, or its own config had no name there).
+            let saved = |name: &str, key: &str, named: &str| {
+                self.out.join(name).is_file()
+                    && (named.is_empty() || self.changed.iter().any(|k| k == key))
+            };
             let point = match &pending {
                 Some((stage, _)) => Some(ResumePoint::of(stage)),
-                None if goal != Goal::Pack && saved("specimen.json", &self.cfg.specimen.file) => {
+                None if goal != Goal::Pack
+                    && saved("specimen.json", "specimen.file", &self.cfg.specimen.file) =>
+                {
                     Some(ResumePoint::Consolidated)
                 }
-                None if saved("pack.json", &self.cfg.pack.file) => Some(ResumePoint::Poured),
+                None if saved("pack.json", "pack.file", &self.cfg.pack.file) => {
+                    Some(ResumePoint::Poured)
+                }
                 None => None,
             };
             if let Some(point) = point {
