@@ -489,3 +489,18 @@ fn platen_ramp_starts_from_rest_and_covers_the_ramp_strain() {
         }
     );
 }
+
+/// The mix's description (used in the error for a saved file of other grains) is in the
+/// config's terms: full axes in mm, number ratio, density.
+#[test]
+fn mix_description_uses_config_units() {
+    assert_eq!(
+        ParticleMix::paper().describe(),
+        "oval 4×2, oval 2×1, oval 1×0.5 mm in the number ratio 1:1:2, 7800 kg/m³"
+    );
+    let discs = ParticleMix::ovals(&[3e-3], 1.0, &[1.0], 2650.0);
+    assert_eq!(
+        discs.describe(),
+        "disc 3 mm in the number ratio 1, 2650 kg/m³"
+    );
+}

@@ -62,7 +62,7 @@ impl ParticleMix {
     }
 
     /// A one-line description in the config's terms (mm, kg/m³), for messages: e.g.
-    /// "ovals 4×2, 2×1, 1×0.5 mm in the number ratio 1:1:2, 7800 kg/m³".
+    /// "oval 4×2, oval 2×1, oval 1×0.5 mm in the number ratio 1:1:2, 7800 kg/m³" (full axes).
     pub fn describe(&self) -> String {
         let mm = |x: f64| format!("{}", (x * 1e6).round() / 1e3);
         let sizes: Vec<String> = self
