@@ -35,6 +35,12 @@ fn assert_ok(out: &std::process::Output) {
     );
 }
 
+/// The command failed; its stderr (the message that says why).
+fn refused(out: &std::process::Output, what: &str) -> String {
+    assert!(!out.status.success(), "ran, but should be refused: {what}");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 fn run_ok(args: &[&str], dir: &std::path::Path) -> std::process::Output {
     let out = arcdem().args(args).arg("--out").arg(dir).output().unwrap();
     assert!(
@@ -223,8 +229,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(&fig)
         .output()
         .unwrap();
-    assert!(!out.status.success(), "a folder without a finished run");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("summary.json"));
+    assert!(refused(&out, "a folder without a finished run").contains("summary.json"));
     // a stopped run extended on resuming: the records before the stop are the uninterrupted
     // run's, and the test goes on to the new test.max_axial_strain
     let ext = root.join("ext");
@@ -240,8 +245,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(&ext)
         .output()
         .unwrap();
-    assert!(!out.status.success(), "a limit below the current strain");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("test.max_axial_strain"));
+    assert!(refused(&out, "a limit below the current strain").contains("test.max_axial_strain"));
     let kept = std::fs::read_to_string(ext.join("config.toml")).unwrap();
     assert!(
         kept.contains("max_axial_strain = 0.02"),
@@ -254,11 +258,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(&ext)
         .output()
         .unwrap();
-    assert!(
-        !out.status.success(),
-        "a new loading rate in a shear under way"
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(&out, "a new loading rate in a shear under way");
     assert!(
         err.contains("test.inertial_number") && err.contains("shearing"),
         "{err}"
@@ -276,8 +276,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(root.join("other-pressure"))
         .output()
         .unwrap();
-    assert!(!out.status.success(), "a specimen sheared under another σ3");
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(&out, "a specimen sheared under another σ3");
     assert!(err.contains("test.confining_pressure_kpa"), "{err}");
     let out = arcdem()
         .args(["resume", "--set", "test.max_axial_strain=0.03"])
@@ -326,11 +325,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(&cut)
         .output()
         .unwrap();
-    assert!(
-        !out.status.success(),
-        "a new void ratio for a saved specimen"
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(&out, "a new void ratio for a saved specimen");
     assert!(
         err.contains("specimen.target_void_ratio") && err.contains("specimen.json"),
         "{err}"
@@ -346,8 +341,7 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .arg(&part)
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing to resume"));
+    assert!(refused(&out, "resuming a finished run").contains("nothing to resume"));
     std::fs::remove_dir_all(&root).ok();
 }
 
@@ -390,8 +384,7 @@ fn impossible_requests_fail_before_any_physics() {
             .arg(&dir)
             .output()
             .unwrap();
-        assert!(!out.status.success(), "{sets:?} ran");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = refused(&out, &format!("{sets:?}"));
         assert!(err.contains(needle), "{sets:?}: {err}");
         assert!(
             t.elapsed().as_secs_f64() < 5.0,
@@ -430,8 +423,7 @@ fn bad_input_names_the_key() {
             ])
             .output()
             .unwrap();
-        assert!(!out.status.success());
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = refused(&out, &format!("--set {set}"));
         assert!(err.contains(needle), "--set {set}: {err}");
     }
     let dir = std::env::temp_dir().join(format!("arcdem-bad-{}", std::process::id()));
@@ -443,8 +435,7 @@ fn bad_input_names_the_key() {
         .arg(&cfg)
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("surprise"));
+    assert!(refused(&out, "an unknown key").contains("surprise"));
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -455,34 +446,26 @@ fn bad_input_names_the_key() {
 fn saved_specimen_with_another_law_or_other_grains_is_refused() {
     let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/data/oval10k.json.gz");
     let dir = std::env::temp_dir().join(format!("arcdem-law-{}", std::process::id()));
-    let out = arcdem()
-        .args(["run", "--quiet", "--preset", "paper", "--out"])
-        .arg(&dir)
-        .args(["--set", &format!("specimen.file={spec}")])
-        .args(["--set", "contact.law.area_stiffness=1e12"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("oval10k.json.gz")
-            && err.contains("[contact.law]")
-            && err.contains("1000000000000"),
-        "{err}"
-    );
-    let out = arcdem()
-        .args(["run", "--quiet", "--preset", "paper", "--out"])
-        .arg(&dir)
-        .args(["--set", &format!("specimen.file={spec}")])
-        .args(["--set", "particles.density_kg_m3=2650"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("oval10k.json.gz") && err.contains("[particles]") && err.contains("2650"),
-        "{err}"
-    );
+    for (set, names) in [
+        (
+            "contact.law.area_stiffness=1e12",
+            ["[contact.law]", "1000000000000"],
+        ),
+        ("particles.density_kg_m3=2650", ["[particles]", "2650"]),
+    ] {
+        let out = arcdem()
+            .args(["run", "--quiet", "--preset", "paper", "--out"])
+            .arg(&dir)
+            .args(["--set", &format!("specimen.file={spec}")])
+            .args(["--set", set])
+            .output()
+            .unwrap();
+        let err = refused(&out, set);
+        assert!(
+            err.contains("oval10k.json.gz") && names.iter().all(|n| err.contains(n)),
+            "--set {set}: {err}"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 
