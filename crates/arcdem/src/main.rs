@@ -1,6 +1,7 @@
 //! `arcdem`: the command-line front end.
 #![allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0.0)` also rejects NaN
 mod bench;
+mod compare;
 mod config;
 mod files;
 mod output;
@@ -64,7 +65,9 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Draw the σ1/σ3 and εv curves of several finished runs in one figure (PNG).
+    /// Several finished runs side by side over the strain range they all reached: their
+    /// σ1/σ3 and εv curves in one figure (PNG), and their peaks and mean levels in a table
+    /// (printed, and a CSV beside the figure; with --group also a table by group).
     Compare {
         /// Run folders (each with history.csv and summary.json).
         #[arg(required = true)]
@@ -72,6 +75,16 @@ enum Command {
         /// Curve labels, one per folder (default: δ, boundary, strain rate and φp from each summary).
         #[arg(long = "label")]
         labels: Vec<String>,
+        /// A group name per folder (e.g. the loading rate): the table gives each group's mean and
+        /// standard deviation, and its difference from the first group with a standard error.
+        #[arg(long = "group")]
+        groups: Vec<String>,
+        /// Compare up to this axial strain (default: the smallest final strain of the runs).
+        #[arg(long)]
+        max_strain: Option<f64>,
+        /// The mean level is the mean of σ1/σ3 from this axial strain to the end of the range.
+        #[arg(long, default_value_t = 0.01)]
+        mean_from: f64,
         /// Figure title.
         #[arg(long, default_value = "biaxial tests")]
         title: String,
@@ -216,23 +229,31 @@ fn real_main() -> Result<i32> {
         Command::Compare {
             dirs,
             labels,
+            groups,
+            max_strain,
+            mean_from,
             title,
             out,
         } => {
-            if !labels.is_empty() && labels.len() != dirs.len() {
-                anyhow::bail!(
-                    "--label given {} times for {} run folders",
-                    labels.len(),
-                    dirs.len()
-                );
-            }
-            let mut series = Vec::new();
-            for (k, dir) in dirs.iter().enumerate() {
-                let (label, pts) = output::run_curve(dir)?;
-                series.push((labels.get(k).cloned().unwrap_or(label), pts));
-            }
+            let c = compare::compare(&dirs, &labels, &groups, max_strain, mean_from)?;
+            let series: Vec<plots::Curve> = c
+                .runs
+                .iter()
+                .map(|r| (r.label.clone(), r.curve.clone()))
+                .collect();
             plots::curves(&series, &title, &out)?;
-            println!("{} runs drawn in {}", series.len(), out.display());
+            let tables = compare::write_tables(&c, &out)?;
+            print!("{}", compare::table(&c));
+            println!(
+                "{} runs drawn in {}; tables in {}",
+                series.len(),
+                out.display(),
+                tables
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
             Ok(0)
         }
         Command::Config { which } => {

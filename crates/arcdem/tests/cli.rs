@@ -308,6 +308,82 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .unwrap();
     assert!(last >= 0.03 - 1e-9, "extended run ends at ε1 = {last}");
     assert_eq!(json(ext.join("summary.json"))["max_axial_strain"], 0.03);
+    // compared over the range both reached, the extended run has the shorter run's peaks (its
+    // records to 2 % are the same; the table is read from history.csv, so to its precision), and
+    // a group of two identical runs has sd 0
+    let fig = root.join("cmp.png");
+    let out = arcdem()
+        .arg("compare")
+        .arg(&full)
+        .arg(&ext)
+        .arg(&part)
+        .args(["--group", "a", "--group", "b", "--group", "b", "--out"])
+        .arg(&fig)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let table = std::fs::read_to_string(root.join("cmp.csv")).unwrap();
+    let mut rd = csv::Reader::from_reader(table.as_bytes());
+    let head = rd.headers().unwrap().clone();
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    let get = |row: &csv::StringRecord, name: &str| -> f64 {
+        let k = head.iter().position(|h| h == name).expect(name);
+        row[k].parse().unwrap()
+    };
+    assert_eq!(rows.len(), 3);
+    for row in &rows {
+        assert!((get(row, "max_axial_strain") - 0.02).abs() < 1e-6);
+        for (col, key) in [
+            ("peak_stress_ratio", "peak_stress_ratio_wall"),
+            ("peak_friction_angle_deg", "peak_friction_angle_wall_deg"),
+            (
+                "smoothed_peak_stress_ratio",
+                "peak_stress_ratio_wall_smoothed",
+            ),
+            ("axial_strain_at_peak", "axial_strain_at_peak_wall"),
+        ] {
+            // history.csv holds the ratio to 6 significant digits
+            let want = s[key].as_f64().unwrap();
+            assert!((get(row, col) - want).abs() <= 1e-5 * want, "{col}");
+        }
+        let r = get(row, "mean_stress_ratio");
+        assert!(r > 1.0 && r <= get(row, "peak_stress_ratio"));
+    }
+    assert!(get(&rows[1], "axial_strain_reached") >= 0.03 - 1e-9);
+    let groups = std::fs::read_to_string(root.join("cmp_groups.csv")).unwrap();
+    let mut rd = csv::Reader::from_reader(groups.as_bytes());
+    let head = rd.headers().unwrap().clone();
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 2);
+    assert_eq!((&rows[0][0], &rows[0][1], &rows[1][1]), ("a", "1", "2"));
+    for stat in ["peak", "smoothed_peak", "mean"] {
+        for part in ["sd", "diff", "diff_se"] {
+            let k = head
+                .iter()
+                .position(|h| h == format!("{stat}_friction_angle_deg_{part}"))
+                .unwrap();
+            assert_eq!(&rows[1][k], "0", "{stat} {part}");
+        }
+    }
+    // a range beyond the shorter run, or a group per folder missing, is refused
+    let out = arcdem()
+        .arg("compare")
+        .arg(&full)
+        .arg(&ext)
+        .args(["--max-strain", "0.025", "--out"])
+        .arg(&fig)
+        .output()
+        .unwrap();
+    assert!(refused(&out, "a range beyond a run").contains("--max-strain"));
+    let out = arcdem()
+        .arg("compare")
+        .arg(&full)
+        .arg(&ext)
+        .args(["--group", "a", "--out"])
+        .arg(&fig)
+        .output()
+        .unwrap();
+    assert!(refused(&out, "one group for two runs").contains("--group"));
     // a run stopped after saving its specimen but before shearing's first checkpoint goes on
     // from specimen.json, which fixes the grains, the pack and the consolidation
     let cut = root.join("cut");

@@ -1,6 +1,7 @@
 //! Measurements: pure functions of a [`crate::World`] (fabric, coordination, wall stresses,
 //! friction angle). Stresses are compression positive; angles in radians, CCW from +x.
 
+pub mod curve;
 mod fabric;
 mod walls;
 

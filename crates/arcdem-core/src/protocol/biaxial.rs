@@ -14,6 +14,7 @@
 use super::specimen::{set_servo_targets, solid_area};
 use crate::boundary::AxisControl;
 use crate::dynamics::LocalDamping;
+use crate::measure::curve::running_mean_peak;
 use crate::measure::{coordination_number, friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};
 use crate::{SimError, World};
 use serde::{Deserialize, Serialize};
@@ -365,21 +366,10 @@ impl Biaxial {
     /// [`Biaxial::peak`] is the largest fluctuation on the hardening plateau; the smoothed peak is
     /// the robust number to compare runs by. A window of 0 gives the raw peak.
     pub fn smoothed_peak(&self, window: f64) -> Option<(usize, f64)> {
-        let rec = &self.records;
-        let half = 0.5 * window + 1e-12;
-        (1..rec.len())
-            .map(|k| {
-                let e = rec[k].axial_strain;
-                let (sum, n) = rec[1..]
-                    .iter()
-                    .filter(|r| (r.axial_strain - e).abs() <= half)
-                    .fold((0.0, 0usize), |(s, n), r| (s + r.stress_ratio, n + 1));
-                (k, sum / n as f64)
-            })
-            .fold(None, |best, (k, r)| match best {
-                Some((_, b)) if b >= r => best,
-                _ => Some((k, r)),
-            })
+        let rec = self.records.get(1..)?;
+        let strain: Vec<f64> = rec.iter().map(|r| r.axial_strain).collect();
+        let ratio: Vec<f64> = rec.iter().map(|r| r.stress_ratio).collect();
+        running_mean_peak(&strain, &ratio, window).map(|(k, r)| (k + 1, r))
     }
 
     /// Peak friction angle φp = asin((R − 1)/(R + 1)) (rad).
