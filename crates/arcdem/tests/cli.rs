@@ -366,24 +366,25 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         }
     }
     // a range beyond the shorter run, or a group per folder missing, is refused
-    let out = arcdem()
-        .arg("compare")
-        .arg(&full)
-        .arg(&ext)
-        .args(["--max-strain", "0.025", "--out"])
-        .arg(&fig)
-        .output()
-        .unwrap();
-    assert!(refused(&out, "a range beyond a run").contains("--max-strain"));
-    let out = arcdem()
-        .arg("compare")
-        .arg(&full)
-        .arg(&ext)
-        .args(["--group", "a", "--out"])
-        .arg(&fig)
-        .output()
-        .unwrap();
-    assert!(refused(&out, "one group for two runs").contains("--group"));
+    for (bad, what, flag) in [
+        (
+            ["--max-strain", "0.025"],
+            "a range beyond a run",
+            "--max-strain",
+        ),
+        (["--group", "a"], "one group for two runs", "--group"),
+    ] {
+        let out = arcdem()
+            .arg("compare")
+            .arg(&full)
+            .arg(&ext)
+            .args(bad)
+            .arg("--out")
+            .arg(&fig)
+            .output()
+            .unwrap();
+        assert!(refused(&out, what).contains(flag));
+    }
     // a run stopped after saving its specimen but before shearing's first checkpoint goes on
     // from specimen.json, which fixes the grains, the pack and the consolidation
     let cut = root.join("cut");
