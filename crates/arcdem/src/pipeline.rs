@@ -1140,6 +1140,7 @@ impl Pipeline {
                     .as_f64()
                     .unwrap_or(f64::NAN)
             ),
+            None,
             &out.join("curves.png"),
         )?;
         plots::draw_world(

@@ -198,8 +198,10 @@ pub fn rose(angles: &[f64], bins: usize, title: &str, path: &Path) -> Result<()>
 /// One curve of [`curves`]: a label and (ε1 %, σ1/σ3, εv %) points.
 pub type Curve = (String, Vec<(f64, f64, f64)>);
 
-/// Two panels like the paper's Figure 4: σ1/σ3 against ε1 and εv against ε1 (in %).
-pub fn curves(series: &[Curve], title: &str, path: &Path) -> Result<()> {
+/// Two panels like the paper's Figure 4: σ1/σ3 against ε1 and εv against ε1 (in %), with a
+/// dashed vertical line at `range_end` (ε1 in %) when given: the end of the range a comparison
+/// table covers.
+pub fn curves(series: &[Curve], title: &str, range_end: Option<f64>, path: &Path) -> Result<()> {
     atomic_png(path, (900, 900), |root| {
         let panels = root.split_evenly((2, 1));
         let emax = series
@@ -262,6 +264,19 @@ pub fn curves(series: &[Curve], title: &str, path: &Path) -> Result<()> {
                     s.iter().map(|r| (r.0, r.2)),
                     c.stroke_width(2),
                 ))
+                .map_err(err)?;
+        }
+        if let Some(e) = range_end {
+            let dashed = |lo: f64, hi: f64| {
+                let n = 24;
+                (0..n).step_by(2).map(move |k| {
+                    let y = |j: usize| lo + (hi - lo) * j as f64 / n as f64;
+                    PathElement::new(vec![(e, y(k)), (e, y(k + 1))], BLACK.mix(0.6))
+                })
+            };
+            top.draw_series(dashed(0.0, rmax * 1.1)).map_err(err)?;
+            bottom
+                .draw_series(dashed(vmin - pad, vmax + pad))
                 .map_err(err)?;
         }
         top.configure_series_labels()
