@@ -290,7 +290,8 @@ pub fn table(c: &Comparison) -> String {
         );
     }
     for (k, g) in groups(c).iter().enumerate() {
-        s += &format!("  group {} ({} runs):", g.name, g.runs);
+        let plural = if g.runs == 1 { "" } else { "s" };
+        s += &format!("  group {} ({} run{plural}):", g.name, g.runs);
         for (name, (m, sd, d, se)) in ["peak", "smoothed", "mean"].iter().zip(g.stats) {
             s += &format!(" {name} {m:.2}");
             if let Some(sd) = sd {
