@@ -139,6 +139,16 @@ pub fn compare(
     })
 }
 
+impl Comparison {
+    /// The end of the range if it cuts some run short (for the figure's dashed line).
+    pub fn cut(&self) -> Option<f64> {
+        self.runs
+            .iter()
+            .any(|r| r.reached > self.max_strain + RANGE_TOLERANCE)
+            .then_some(self.max_strain)
+    }
+}
+
 /// One group's summary: name, runs, and per statistic (mean, sd, difference from the first
 /// group, its standard error); sd needs two runs, the standard error a pooled sd.
 pub struct GroupStats {

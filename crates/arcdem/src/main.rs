@@ -241,7 +241,7 @@ fn real_main() -> Result<i32> {
                 .iter()
                 .map(|r| (r.label.clone(), r.curve.clone()))
                 .collect();
-            plots::curves(&series, &title, Some(100.0 * c.max_strain), &out)?;
+            plots::curves(&series, &title, c.cut().map(|e| 100.0 * e), &out)?;
             let tables = compare::write_tables(&c, &out)?;
             print!("{}", compare::table(&c));
             println!(
