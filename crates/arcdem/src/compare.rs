@@ -150,7 +150,8 @@ impl Comparison {
 }
 
 /// One group's summary: name, runs, and per statistic (mean, sd, difference from the first
-/// group, its standard error); sd needs two runs, the standard error a pooled sd.
+/// group, its standard error); sd needs two runs, the standard error a pooled sd and a group
+/// after the first.
 pub struct GroupStats {
     pub name: String,
     pub runs: usize,
@@ -181,15 +182,17 @@ pub fn groups(c: &Comparison) -> Vec<GroupStats> {
     names
         .iter()
         .zip(&members)
-        .map(|(name, v)| GroupStats {
+        .enumerate()
+        .map(|(k, (name, v))| GroupStats {
             name: name.to_string(),
             runs: v.len(),
             stats: std::array::from_fn(|s| {
                 let m = mean(v, s);
                 let sd = (v.len() > 1).then(|| (ss(v, s) / (v.len() - 1) as f64).sqrt());
                 let first = &members[0];
-                let se =
-                    pooled(s).map(|p| p * (1.0 / v.len() as f64 + 1.0 / first.len() as f64).sqrt());
+                let se = pooled(s)
+                    .filter(|_| k > 0)
+                    .map(|p| p * (1.0 / v.len() as f64 + 1.0 / first.len() as f64).sqrt());
                 (m, sd, m - mean(first, s), se)
             }),
         })
