@@ -203,9 +203,9 @@ fn opt(x: Option<f64>) -> String {
     x.map_or(String::new(), |v| format!("{v}"))
 }
 
-/// Write `<stem>.csv` (a row per run) and, with groups, `<stem>_groups.csv` beside the figure;
-/// returns the paths written.
-pub fn write_tables(c: &Comparison, figure: &Path) -> Result<Vec<PathBuf>> {
+/// Write `<stem>.csv` (a row per run) and, with groups (from [`groups`]), `<stem>_groups.csv`
+/// beside the figure; returns the paths written.
+pub fn write_tables(c: &Comparison, g: &[GroupStats], figure: &Path) -> Result<Vec<PathBuf>> {
     let runs_csv = figure.with_extension("csv");
     let header = [
         "label",
@@ -248,7 +248,6 @@ pub fn write_tables(c: &Comparison, figure: &Path) -> Result<Vec<PathBuf>> {
         .collect();
     write_atomic(&runs_csv, &csv_bytes(&header, &rows)?)?;
     let mut written = vec![runs_csv];
-    let g = groups(c);
     if !g.is_empty() {
         let stem = figure
             .file_stem()
@@ -279,7 +278,7 @@ pub fn write_tables(c: &Comparison, figure: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// A plain-text table for the terminal.
-pub fn table(c: &Comparison) -> String {
+pub fn table(c: &Comparison, groups: &[GroupStats]) -> String {
     let mut s = format!(
         "over ε1 ≤ {:.3} % (mean level from {:.3} %), φ in degrees:\n",
         100.0 * c.max_strain,
@@ -302,7 +301,7 @@ pub fn table(c: &Comparison) -> String {
             p[2]
         );
     }
-    for (k, g) in groups(c).iter().enumerate() {
+    for (k, g) in groups.iter().enumerate() {
         let plural = if g.runs == 1 { "" } else { "s" };
         s += &format!("  group {} ({} run{plural}):", g.name, g.runs);
         for (name, (m, sd, d, se)) in ["peak", "smoothed", "mean"].iter().zip(g.stats) {

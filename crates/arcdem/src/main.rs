@@ -242,8 +242,9 @@ fn real_main() -> Result<i32> {
                 .map(|r| (r.label.clone(), r.curve.clone()))
                 .collect();
             plots::curves(&series, &title, c.cut().map(|e| 100.0 * e), &out)?;
-            let tables = compare::write_tables(&c, &out)?;
-            print!("{}", compare::table(&c));
+            let groups = compare::groups(&c);
+            let tables = compare::write_tables(&c, &groups, &out)?;
+            print!("{}", compare::table(&c, &groups));
             println!(
                 "{} runs drawn in {}; tables in {}",
                 series.len(),
