@@ -19,9 +19,13 @@ pub mod dynamics;
 pub mod math;
 pub mod measure;
 pub mod narrow_phase;
+pub mod param;
 pub mod protocol;
 pub mod shape;
 pub mod world;
+/// The theory behind the code: equations, units, sign conventions and sources (docs/theory.md).
+#[doc = include_str!("../../../docs/theory.md")]
+pub mod theory {}
 
 pub use math::Vec2;
 pub use world::{SimError, World, WorldParams};

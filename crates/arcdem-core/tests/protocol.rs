@@ -223,7 +223,10 @@ fn tilting_turns_the_bedding_plane_by_delta() {
         0.24,
     )
     .unwrap_err();
-    assert!(e.contains("needs a 254.6 × 254.6 mm region"), "{e}");
+    assert!(
+        e.to_string().contains("needs a 254.6 × 254.6 mm region"),
+        "{e}"
+    );
 }
 
 #[test]

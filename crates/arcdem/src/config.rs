@@ -3,6 +3,8 @@
 
 use anyhow::{bail, Context, Result};
 use arcdem_core::contact::law::LawSpec;
+use arcdem_core::param::{fraction, non_negative, positive};
+use arcdem_core::protocol::Boundary;
 use serde::{Deserialize, Serialize};
 
 /// The embedded default configuration: a small biaxial test that runs in minutes.
@@ -187,7 +189,8 @@ pub struct SpecimenConfig {
 #[serde(deny_unknown_fields)]
 pub struct TestConfig {
     /// `rigid_a` (laterals move up with the bottom platen) or `rigid_b` (laterals free vertically).
-    pub boundary: String,
+    #[serde(deserialize_with = "boundary_from_name")]
+    pub boundary: Boundary,
     /// Confining pressure σ3 (kPa), also the consolidation pressure.
     pub confining_pressure_kpa: f64,
     /// Stop shearing at this axial strain.
@@ -207,7 +210,8 @@ pub struct TestConfig {
     /// Local damping α while shearing (omitted: `run.local_damping`). Local damping opposes
     /// every particle's motion relative to the mean deformation with α |F|, F its unbalanced
     /// force: in a shear band that is a drag on the blocks' sliding, so a large α adds a
-    /// rate-dependent overstress to the measured strength (see the README's rate check).
+    /// rate-dependent overstress to the measured strength
+    /// (docs/experiments/2026-12-14-shear-damping.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
 }
@@ -392,15 +396,6 @@ impl Config {
         positive("specimen.max_wall_speed_mm_s", s.max_wall_speed_mm_s)?;
         positive("specimen.max_time_s", s.max_time_s)?;
         let t = &self.test;
-        if !matches!(t.boundary.as_str(), "rigid_a" | "rigid_b") {
-            if t.boundary == "flexible" {
-                bail!("test.boundary = \"flexible\" (the membrane) is not implemented yet; use rigid_a or rigid_b");
-            }
-            bail!(
-                "test.boundary must be \"rigid_a\" or \"rigid_b\", got \"{}\"",
-                t.boundary
-            );
-        }
         positive("test.confining_pressure_kpa", t.confining_pressure_kpa)?;
         if !(t.max_axial_strain > 0.0 && t.max_axial_strain < 0.5) {
             bail!(
@@ -446,25 +441,17 @@ impl Config {
     }
 }
 
-fn positive(key: &str, v: f64) -> Result<()> {
-    if !(v.is_finite() && v > 0.0) {
-        bail!("{key} must be a number > 0, got {v}");
-    }
-    Ok(())
-}
-
-fn non_negative(key: &str, v: f64) -> Result<()> {
-    if !(v.is_finite() && v >= 0.0) {
-        bail!("{key} must be a number ≥ 0, got {v}");
-    }
-    Ok(())
-}
-
-fn fraction(key: &str, v: f64) -> Result<()> {
-    if !(0.0..1.0).contains(&v) {
-        bail!("{key} must lie in [0, 1), got {v}");
-    }
-    Ok(())
+/// The lateral boundary from its config name, refused with a message naming the key.
+fn boundary_from_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Boundary, D::Error> {
+    use serde::de::Error;
+    let name = String::deserialize(d)?;
+    Boundary::parse(&name).ok_or_else(|| {
+        D::Error::custom(if name == "flexible" {
+            "test.boundary = \"flexible\" (the membrane) is not implemented yet; use rigid_a or rigid_b".to_string()
+        } else {
+            format!("test.boundary must be \"rigid_a\" or \"rigid_b\", got \"{name}\"")
+        })
+    })
 }
 
 #[cfg(test)]

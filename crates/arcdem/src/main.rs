@@ -7,6 +7,8 @@ mod files;
 mod output;
 mod pipeline;
 mod plots;
+mod report;
+mod si;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -164,7 +166,8 @@ fn report(outcome: pipeline::Outcome, out: &std::path::Path) -> Result<i32> {
                 s.coordination_number, s.fabric_magnitude, s.fabric_direction_deg, s.wall_time_s, out.display()
             );
         }
-        pipeline::Outcome::Run(v) => {
+        pipeline::Outcome::Run(summary) => {
+            let v = serde_json::to_value(&summary)?;
             println!(
                 "{} particles, {} δ = {}°: peak σ1/σ3 = {:.3} at ε1 = {:.2} %, φp = {:.2}°, e0 = {:.4}, {}; {:.0} s; outputs in {}",
                 v["particles"], v["boundary"].as_str().unwrap_or(""), v["tilt_angle_deg"],

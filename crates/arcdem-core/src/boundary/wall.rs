@@ -7,7 +7,7 @@
 //! it (`force`, N/m), the sum of its contacts' normal and tangential tangent stiffnesses and its
 //! contact count: the data a stress servo and the wall-stress measurements need.
 //!
-//! **Servo** (physics.md §3.1, PFC's form): along the normal, with F_press = −force·normal the
+//! **Servo** (docs/theory.md §3.1, PFC's form): along the normal, with F_press = −force·normal the
 //! compressive force on the wall (N/m, compression positive) and F* its target,
 //!
 //! v_n = G (F* − F_press),  G = α / (K_c Δt),

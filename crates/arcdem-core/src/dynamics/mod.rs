@@ -3,12 +3,12 @@
 //! **Integrator**: explicit central differences (symplectic Euler / leapfrog, as PFC),
 //! v ← v + (F + F_d)/m Δt, x ← x + v Δt, and likewise ω, θ with the torque M and inertia I.
 //!
-//! **Local (non-viscous) damping** (Cundall 1987; physics.md §4.3): per degree of freedom,
+//! **Local (non-viscous) damping** (Cundall 1987; docs/theory.md §4.3): per degree of freedom,
 //! F_d = −α |F| sign(v), M_d = −α |M| sign(ω), with F the unbalanced force. A body in free fall
 //! under α = 0.7 would fall at 0.3 g, so the mode [`LocalDamping::Contacting`] applies it only to
 //! particles that touch something, which leaves free fall undamped.
 //!
-//! **Critical time step** (physics.md §2.3): Δt = β min(√(m/k), √(I/(k R_b²))) over all
+//! **Critical time step** (docs/theory.md §2.3): Δt = β min(√(m/k), √(I/(k R_b²))) over all
 //! particles, k the normal tangent stiffness of the flattest arc pair of that particle at a
 //! reference overlap depth; the rotational term matters for elongated grains
 //! (I/(m a²) = 0.3125 for a = 2b).

@@ -1,4 +1,4 @@
-//! Fabric measures (physics.md §6.3).
+//! Fabric measures (docs/theory.md §6.3).
 //!
 //! **Particle orientation**: with m = (cos θ, sin θ) the long axis of particle k,
 //! F_ij = (1/N) Σ m_i m_j; the anisotropy Δ = F1 − F2 = |(1/N) Σ e^{2iθ_k}| (Curray's vector

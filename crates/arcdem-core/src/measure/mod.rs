@@ -1,9 +1,12 @@
 //! Measurements: pure functions of a [`crate::World`] (fabric, coordination, wall stresses,
-//! friction angle). Stresses are compression positive; angles in radians, CCW from +x.
+//! friction angle) and of a test's records (peaks and the other statistics of
+//! [`shear`]). Stresses are compression positive; angles in radians, CCW from +x.
 
 pub mod curve;
 mod fabric;
+pub mod shear;
 mod walls;
 
 pub use fabric::{contact_fabric, coordination_number, orientation_fabric, Fabric};
+pub use shear::{BiaxialRecord, ShearStatistics};
 pub use walls::{friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};

@@ -1,4 +1,4 @@
-//! Wall-based stresses of a four-wall specimen (Tong et al. 2013 §2.3; physics.md §0, §5.3).
+//! Wall-based stresses of a four-wall specimen (Tong et al. 2013 §2.3; docs/theory.md §0, §5.3).
 //!
 //! Wall order in every specimen world: [`BOTTOM`], [`TOP`], [`LEFT`], [`RIGHT`], normals into
 //! the specimen. With H = y_top − y_bottom and W = x_right − x_left (per unit thickness):

@@ -9,15 +9,17 @@
 //! The overlap of two convex bodies is convex and its boundary alternates between pieces of ∂A
 //! lying inside B and pieces of ∂B lying inside A; the pieces meet at the crossing points of the
 //! two outlines. The area and centroid are the sum of the polygon through the crossing points and
-//! arc junctions plus one circular segment per arc piece (physics.md §1.4, exact across arc
+//! arc junctions plus one circular segment per arc piece (docs/theory.md §1.4, exact across arc
 //! junctions). The normal comes from the area gradient: translating B by d**x** changes the
 //! overlap area by −ℓ **n**·d**x** with ℓ**n** = Σ_A-pieces rperp(exit − entry), which for the
 //! common two-crossing case is the chord rule (**n** ⟂ P1P2, ℓ = |P2 − P1|).
 
+mod disc_wall;
 mod polyarc_polyarc;
 mod polyarc_wall;
 mod region;
 
+pub use disc_wall::disc_wall;
 pub use polyarc_polyarc::{disc_disc, polyarc_polyarc, polyarc_polyarc_near};
 pub use polyarc_wall::polyarc_wall;
 pub use region::{support, WorldArc};

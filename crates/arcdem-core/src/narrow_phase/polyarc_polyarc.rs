@@ -1,4 +1,4 @@
-//! Polyarc–polyarc contact geometry (physics.md §1.4), exact for overlaps that span arc
+//! Polyarc–polyarc contact geometry (docs/theory.md §1.4), exact for overlaps that span arc
 //! junctions and for more than two outline crossings.
 
 use super::region::{support, OutlinePoint, Region, WorldArc};

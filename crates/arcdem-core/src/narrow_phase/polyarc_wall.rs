@@ -1,4 +1,4 @@
-//! Polyarc–wall contact geometry (physics.md §1.5): the part of the particle beyond the wall
+//! Polyarc–wall contact geometry (docs/theory.md §1.5): the part of the particle beyond the wall
 //! line, exact across arc junctions.
 
 use super::region::{OutlinePoint, Region, WorldArc};

@@ -1,4 +1,4 @@
-//! Biaxial shearing with rigid boundaries (Tong et al. 2013 §2.2; physics.md §3.1, §4.1).
+//! Biaxial shearing with rigid boundaries (Tong et al. 2013 §2.2; docs/theory.md §3.1, §4.1).
 //!
 //! The bottom platen moves up at v = ε̇ H0, the top platen is fixed, both are free to move
 //! horizontally (a servo to zero net tangential force). The lateral walls keep σ3 by servo
@@ -14,7 +14,8 @@
 use super::specimen::{set_servo_targets, solid_area};
 use crate::boundary::AxisControl;
 use crate::dynamics::LocalDamping;
-use crate::measure::curve::running_mean_peak;
+pub use crate::measure::shear::BiaxialRecord;
+use crate::measure::shear::{self, ShearStatistics};
 use crate::measure::{coordination_number, friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};
 use crate::{SimError, World};
 use serde::{Deserialize, Serialize};
@@ -105,58 +106,6 @@ impl BiaxialParams {
     }
 }
 
-/// One record of a biaxial test (SI, compression positive).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct BiaxialRecord {
-    /// Step index.
-    pub step: u64,
-    /// Simulated time since the start of shearing (s).
-    pub time: f64,
-    /// ε1 = (H0 − H)/H0.
-    pub axial_strain: f64,
-    /// εv = (A0 − A)/A0.
-    pub volumetric_strain: f64,
-    /// σ1 from the platens (Pa).
-    pub sigma1: f64,
-    /// σ3 from the lateral walls (Pa).
-    pub sigma3: f64,
-    /// σ1/σ3.
-    pub stress_ratio: f64,
-    /// Void ratio.
-    pub void_ratio: f64,
-    /// Coordination number.
-    pub coordination_number: f64,
-    /// Inertial number.
-    pub inertial_number: f64,
-    /// Unbalanced-force ratio.
-    pub unbalanced_ratio: f64,
-    /// Power dissipated by local damping over the power the walls put in
-    /// ([`World::local_damping_power`] / [`World::wall_power`]; 0 when no power goes in).
-    #[serde(default)]
-    pub damping_power_ratio: f64,
-    /// Width W (m).
-    pub width: f64,
-    /// Height H (m).
-    pub height: f64,
-    /// Normal stress of each wall (Pa): bottom, top, left, right.
-    pub wall_stress: [f64; 4],
-    /// Tangential force of the particles on each wall along its tangent (N/m): bottom, top,
-    /// left, right (tangents +x, −x, +y, −y).
-    pub wall_shear: [f64; 4],
-}
-
-impl BiaxialRecord {
-    /// Net vertical force of the walls on the specimen over the axial force,
-    /// ((σ_bottom − σ_top) W − T_left + T_right)/(σ1 W): the platens' normal forces and the
-    /// laterals' friction balance in a quasi-static test (0); a stress wave or an
-    /// accelerating specimen shows here.
-    pub fn vertical_imbalance(&self) -> f64 {
-        let [sb, st, _, _] = self.wall_stress;
-        let [_, _, tl, tr] = self.wall_shear;
-        ((sb - st) * self.width - tl + tr) / (self.sigma1 * self.width)
-    }
-}
-
 /// A biaxial shear in progress (with the world, a checkpoint).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Biaxial {
@@ -181,6 +130,31 @@ pub struct Biaxial {
     pub next_record: f64,
     /// Reached `max_axial_strain`.
     pub done: bool,
+}
+
+impl super::Stage for Biaxial {
+    fn advance(&mut self, world: &mut World, steps: u64) -> Result<(), super::StageError> {
+        Ok(Biaxial::advance(self, world, steps)?)
+    }
+
+    fn is_done(&self) -> bool {
+        self.done
+    }
+
+    fn report(&self, world: &World) -> super::Progress {
+        super::Progress {
+            fraction: self.progress(world),
+            message: match self.records.last() {
+                Some(r) => format!(
+                    "ε1 = {:.2} %, σ1/σ3 = {:.3}, εv = {:.2} %",
+                    100.0 * self.axial_strain(world),
+                    r.stress_ratio,
+                    100.0 * r.volumetric_strain
+                ),
+                None => String::new(),
+            },
+        }
+    }
 }
 
 impl Biaxial {
@@ -347,29 +321,27 @@ impl Biaxial {
         Ok(())
     }
 
-    /// The peak of σ1/σ3 (after the first record): (index, ratio).
+    /// The peak of σ1/σ3 (after the first record): (index, ratio); see [`shear::peak`].
     pub fn peak(&self) -> Option<(usize, f64)> {
-        self.records
-            .iter()
-            .enumerate()
-            .skip(1)
-            .map(|(k, r)| (k, r.stress_ratio))
-            .fold(None, |best, (k, r)| match best {
-                Some((_, b)) if b >= r => best,
-                _ => Some((k, r)),
-            })
+        shear::peak(&self.records)
     }
 
-    /// The peak of the running mean of σ1/σ3 over a window of `window` axial strain centred on
-    /// each record (records after the first): (index, mean ratio). A dense specimen's ratio
-    /// fluctuates by a few per cent from record to record (force-chain collapses), so the raw
-    /// [`Biaxial::peak`] is the largest fluctuation on the hardening plateau; the smoothed peak is
-    /// the robust number to compare runs by. A window of 0 gives the raw peak.
+    /// The peak of the running mean of σ1/σ3 over `window` of axial strain (after the first
+    /// record): (index, mean ratio); see [`shear::smoothed_peak`]. A window of 0 gives the raw
+    /// peak.
     pub fn smoothed_peak(&self, window: f64) -> Option<(usize, f64)> {
-        let rec = self.records.get(1..)?;
-        let strain: Vec<f64> = rec.iter().map(|r| r.axial_strain).collect();
-        let ratio: Vec<f64> = rec.iter().map(|r| r.stress_ratio).collect();
-        running_mean_peak(&strain, &ratio, window).map(|(k, r)| (k + 1, r))
+        shear::smoothed_peak(&self.records, window)
+    }
+
+    /// The statistics of the records so far (peaks, residual, contraction, servo error, wall
+    /// imbalance, damping), with the smoothed peak over `window` of axial strain.
+    pub fn statistics(&self, window: f64) -> ShearStatistics {
+        ShearStatistics::of(
+            &self.records,
+            self.params.pressure,
+            self.params.max_axial_strain,
+            window,
+        )
     }
 
     /// Peak friction angle φp = asin((R − 1)/(R + 1)) (rad).

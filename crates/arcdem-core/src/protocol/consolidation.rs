@@ -1,7 +1,7 @@
-//! Isotropic consolidation to σ3 with four servo walls (physics.md §3.1, §4.1) [P].
+//! Isotropic consolidation to σ3 with four servo walls (docs/theory.md §3.1, §4.1) \[P\].
 //!
 //! Every wall is servo-controlled to σ3 × its current side length (PFC's servo, see
-//! [`crate::boundary::Wall`]). **Reaching the target void ratio** [P]: the void ratio at which a
+//! [`crate::boundary::Wall`]). **Reaching the target void ratio** \[P\]: the void ratio at which a
 //! packing comes to rest under σ3 falls as its friction falls (for the paper's mix at 200 kPa,
 //! e ≈ 0.25 at 30° and well below 0.19 frictionless, measured). The specimen is therefore
 //! compacted in **stages of decreasing friction**: each stage runs to equilibrium at friction
@@ -127,6 +127,31 @@ impl Equilibrium {
             unbalanced_ratio: world.unbalanced_force_ratio(),
             mean_speed: sum / n.max(1) as f64,
             void_ratio: void_ratio(world, solid),
+        }
+    }
+}
+
+impl super::Stage for Consolidation {
+    fn advance(&mut self, world: &mut World, steps: u64) -> Result<(), StageError> {
+        Consolidation::advance(self, world, steps)
+    }
+
+    fn is_done(&self) -> bool {
+        self.phase == ConsolidationPhase::Done
+    }
+
+    fn report(&self, world: &World) -> super::Progress {
+        let q = self.equilibrium(world);
+        super::Progress {
+            fraction: ((world.time - self.start_time) / self.params.max_time).min(1.0),
+            message: format!(
+                "{:?}: e = {:.4} (target {}), wall error {:.2} %, ubf {:.1e}",
+                self.phase,
+                q.void_ratio,
+                self.params.target_void_ratio,
+                100.0 * q.stress_error,
+                q.unbalanced_ratio
+            ),
         }
     }
 }

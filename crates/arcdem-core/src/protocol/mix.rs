@@ -4,6 +4,7 @@
 //! 4, 2 and 1 mm (full lengths) in the number ratio 1:1:2, steel (7 800 kg/m³):
 //! [`ParticleMix::paper`].
 
+use super::SetupError;
 use crate::contact::law::LawSpec;
 use crate::shape::{EndArc, Polyarc, ShapeError, ShapeSpec};
 use crate::{Vec2, World, WorldParams};
@@ -167,8 +168,8 @@ impl ParticleMix {
 
     /// Critical time step (s) of the densest case, one particle of each class under `law`
     /// ([`World::critical_time_step`] at a 1 % reference overlap); multiply by β.
-    pub fn critical_time_step(&self, law: &LawSpec) -> Result<f64, String> {
-        let shapes = self.shapes().map_err(|e| e.to_string())?;
+    pub fn critical_time_step(&self, law: &LawSpec) -> Result<f64, SetupError> {
+        let shapes = self.shapes()?;
         let n = shapes.len();
         let mut probe = World::new(shapes, law.build()?, WorldParams::default());
         for k in 0..n {

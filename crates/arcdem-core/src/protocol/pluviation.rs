@@ -1,4 +1,4 @@
-//! Pluviation of a master pack (physics.md §6.1, Tong et al. 2013 §2.2) [P].
+//! Pluviation of a master pack (docs/theory.md §6.1, Tong et al. 2013 §2.2) \[P\].
 //!
 //! Particles rain into a container (floor at y = 0, walls at x = 0 and x = W_c, no lid) under
 //! gravity, curtain by curtain. Each **curtain** is a band of height B just above the deposit
@@ -21,6 +21,7 @@
 //! `settle_unbalanced_ratio` (local damping `settle_damping` acts once all particles are in).
 
 use super::mix::ParticleMix;
+use super::SetupError;
 use crate::boundary::Wall;
 use crate::contact::law::LawSpec;
 use crate::dynamics::LocalDamping;
@@ -102,6 +103,44 @@ pub struct Pluviation {
     pub kinetic_limit: f64,
 }
 
+/// A [`Pluviation`] with the density (kg/m³) of the grains it pours: its [`super::Stage`].
+#[derive(Clone, Debug)]
+pub struct Pouring {
+    /// The pluviation.
+    pub pluviation: Pluviation,
+    /// Grain density (kg/m³).
+    pub density: f64,
+}
+
+impl super::Stage for Pouring {
+    fn advance(&mut self, world: &mut World, steps: u64) -> Result<(), super::StageError> {
+        Ok(self.pluviation.advance(world, self.density, steps)?)
+    }
+
+    fn is_done(&self) -> bool {
+        self.pluviation.phase == PluviationPhase::Done
+    }
+
+    fn report(&self, world: &World) -> super::Progress {
+        let p = &self.pluviation;
+        let settling = if p.phase == PluviationPhase::Raining {
+            0.0
+        } else {
+            0.05
+        };
+        super::Progress {
+            fraction: 0.95 * p.progress() + settling,
+            message: format!(
+                "{} / {} in, t = {:.3} s, KE = {:.1e} J/m",
+                p.inserted,
+                p.params.count,
+                world.time,
+                world.kinetic_energy()
+            ),
+        }
+    }
+}
+
 impl Pluviation {
     /// Start a pluviation; returns the stage and an empty container world. `law` is the law of
     /// the pluviation (already softened if wanted); Δt = `time_step_safety` × critical.
@@ -111,34 +150,30 @@ impl Pluviation {
         shapes: Vec<Polyarc>,
         law: &LawSpec,
         time_step_safety: f64,
-    ) -> Result<(Pluviation, World), String> {
+    ) -> Result<(Pluviation, World), SetupError> {
         let p = &params;
         let dmax = shapes
             .iter()
             .map(|s| 2.0 * s.bounding_radius())
             .fold(0.0, f64::max);
         if !(p.container_width > 4.0 * dmax) {
-            return Err(format!(
-                "container width {} m must exceed four particle sizes ({} m)",
-                p.container_width,
-                4.0 * dmax
-            ));
+            return Err(SetupError::ContainerTooNarrow {
+                width: p.container_width,
+                need: 4.0 * dmax,
+            });
         }
         if !(p.curtain_height >= dmax) {
-            return Err(format!(
-                "curtain height {} m must be at least the largest particle size {dmax} m",
-                p.curtain_height
-            ));
+            return Err(SetupError::CurtainTooLow {
+                height: p.curtain_height,
+                need: dmax,
+            });
         }
         if !(p.curtain_solid_fraction > 0.0 && p.curtain_solid_fraction <= 0.6) {
-            return Err(format!(
-                "curtain solid fraction must lie in (0, 0.6], got {}",
-                p.curtain_solid_fraction
-            ));
+            return Err(SetupError::CurtainSolidFraction(p.curtain_solid_fraction));
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
         let sequence = mix.sequence(p.count, &mut rng);
-        let skin = mix.skin().map_err(|e| e.to_string())?;
+        let skin = mix.skin()?;
         let wp = WorldParams {
             gravity: Vec2::new(0.0, -GRAVITY),
             dt: 1.0,
@@ -149,8 +184,8 @@ impl Pluviation {
             max_overlap_ratio: 0.5,
             damping_frame: Default::default(),
         };
-        let mean_mass = mix.mean_area().map_err(|e| e.to_string())? * mix.density;
-        let mean_size = mix.mean_size().map_err(|e| e.to_string())?;
+        let mean_mass = mix.mean_area()? * mix.density;
+        let mean_size = mix.mean_size()?;
         let mut world = World::new(shapes, law.build()?, wp);
         world.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), p.wall_friction));
         world.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), p.wall_friction));

@@ -1,4 +1,4 @@
-//! Tilt and trim (physics.md §6.2) [P]: the specimen is cut out of a settled master pack.
+//! Tilt and trim (docs/theory.md §6.2) \[P\]: the specimen is cut out of a settled master pack.
 //!
 //! The pack is rotated **counter-clockwise by the tilting angle δ** about the centre c of its
 //! usable region (positions p′ = c + R(δ)(p − c), orientations θ′ = θ + δ), and the particles
@@ -12,6 +12,7 @@
 //! specimen (the paper's biaxial test is planar; self-weight would add ≈ 15 kPa over 240 mm of
 //! steel, against σ3 = 200 kPa).
 
+use super::SetupError;
 use crate::boundary::Wall;
 use crate::contact::law::ContactLaw;
 use crate::{Vec2, World, WorldParams};
@@ -68,23 +69,20 @@ pub fn usable_region(pack: &World, container_width: f64, margin: f64) -> Rect {
 }
 
 /// Check that the W0 × H0 rectangle, rotated by −δ into the pack's frame, fits the region.
-pub fn check_fits(region: &Rect, tilt: f64, width: f64, height: f64) -> Result<(), String> {
+pub fn check_fits(region: &Rect, tilt: f64, width: f64, height: f64) -> Result<(), SetupError> {
     let (s, c) = tilt.abs().sin_cos();
     let (s, c) = (s.abs(), c.abs());
     let need_w = width * c + height * s;
     let need_h = width * s + height * c;
     let (have_w, have_h) = (region.x1 - region.x0, region.y1 - region.y0);
     if need_w > have_w || need_h > have_h {
-        return Err(format!(
-            "a {:.1} × {:.1} mm specimen tilted by {:.1}° needs a {:.1} × {:.1} mm region of the master pack, but its usable region is {:.1} × {:.1} mm (more particles, a wider container or a smaller margin would help)",
-            width * 1e3,
-            height * 1e3,
-            tilt.to_degrees(),
-            need_w * 1e3,
-            need_h * 1e3,
-            have_w * 1e3,
-            have_h * 1e3
-        ));
+        return Err(SetupError::DoesNotFit {
+            width,
+            height,
+            tilt,
+            need: [need_w, need_h],
+            have: [have_w, have_h],
+        });
     }
     Ok(())
 }
@@ -110,7 +108,7 @@ pub fn tilt_and_trim(
     trim: &Trim,
     law: Box<dyn ContactLaw>,
     params: WorldParams,
-) -> Result<World, String> {
+) -> Result<World, SetupError> {
     let Trim {
         tilt,
         width,
@@ -135,7 +133,7 @@ pub fn tilt_and_trim(
         }
     }
     if w.particles.is_empty() {
-        return Err("the trimmed region holds no particles".into());
+        return Err(SetupError::EmptyTrim);
     }
     let extent = |phi: f64| {
         let u = Vec2::from_angle(phi);

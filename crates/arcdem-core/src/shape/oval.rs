@@ -1,4 +1,4 @@
-//! The **4-arc oval** ("ellipse" of polyarcs), physics.md §1.2.
+//! The **4-arc oval** ("ellipse" of polyarcs), docs/theory.md §1.2.
 //!
 //! Semi-axes a ≥ b along the body x and y axes. Two end arcs of radius r1 centred at (±k, 0),
 //! k = a − r1, and two side arcs of radius r2 centred at (0, ∓h), h = r2 − b (the top arc's

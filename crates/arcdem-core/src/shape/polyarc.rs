@@ -4,10 +4,10 @@
 //! `u(φ) = (cos φ, sin φ)`; φ is the angle of the **outward normal**, so arcs run
 //! counter-clockwise. G1 continuity at the junction of arcs k and k+1 means
 //! φ_k^e = φ_{k+1}^s (mod 2π) and c_{k+1} = c_k + (r_k − r_{k+1}) u(φ_k^e); a convex polyarc's
-//! normal ranges add up to exactly 2π (physics.md §1.1).
+//! normal ranges add up to exactly 2π (docs/theory.md §1.1).
 //!
 //! On construction the arcs are validated and shifted so that the body origin is the centroid.
-//! Mass properties come from Green's theorem (physics.md §1.3), evaluated per arc with 16-point
+//! Mass properties come from Green's theorem (docs/theory.md §1.3), evaluated per arc with 16-point
 //! Gauss–Legendre quadrature on sub-arcs of at most π/4 (exact to round-off for these smooth
 //! trigonometric integrands):
 //!

@@ -1,10 +1,11 @@
 //! The **equivalent-depth** variant of the area law: F_n = k_n · A/ℓ.
 //!
 //! A/ℓ → 2δ/3 for two circles, so the law is linear in the overlap depth δ with tangent
-//! stiffness ≈ ⅔ k_n, independent of the curvature of the touching arcs (physics.md §2.2).
+//! stiffness ≈ ⅔ k_n, independent of the curvature of the touching arcs (docs/theory.md §2.2).
 
-use super::{elastic_force, non_negative, positive, ContactForce, ContactLaw, PairMotion};
+use super::{elastic_force, ContactForce, ContactLaw, PairMotion};
 use crate::narrow_phase::ContactGeometry;
+use crate::param::{non_negative, positive, InvalidParameter};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the equivalent-depth law.
@@ -30,7 +31,7 @@ impl Default for EquivalentDepthLaw {
 }
 
 impl EquivalentDepthLaw {
-    pub(crate) fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), InvalidParameter> {
         positive("contact.normal_stiffness", self.normal_stiffness)?;
         positive("contact.tangential_ratio", self.tangential_ratio)?;
         non_negative("contact.damping_ratio", self.damping_ratio)

@@ -6,8 +6,9 @@
 //! For a binary collision the restitution is e = exp(−ζπ/√(1 − ζ²)), ζ = γ_n/(2ω0),
 //! ω0 = √(k_n/m*).
 
-use super::{non_negative, positive, ContactForce, ContactLaw, PairMotion};
+use super::{ContactForce, ContactLaw, PairMotion};
 use crate::narrow_phase::ContactGeometry;
+use crate::param::{non_negative, positive, InvalidParameter};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the linear spring–dashpot.
@@ -36,7 +37,7 @@ impl Default for LinearSpringDashpot {
 }
 
 impl LinearSpringDashpot {
-    pub(crate) fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), InvalidParameter> {
         positive("contact.normal_stiffness", self.normal_stiffness)?;
         non_negative("contact.tangential_stiffness", self.tangential_stiffness)?;
         non_negative("contact.normal_damping", self.normal_damping)?;

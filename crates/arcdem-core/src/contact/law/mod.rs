@@ -16,6 +16,7 @@ pub use linear::LinearSpringDashpot;
 pub use overlap_area::OverlapAreaLaw;
 
 use crate::narrow_phase::ContactGeometry;
+use crate::param::InvalidParameter;
 use serde::{Deserialize, Serialize};
 
 /// Relative motion of B with respect to A at the contact point, and the pair's data.
@@ -182,7 +183,7 @@ impl LawSpec {
     }
 
     /// The registry: one arm per law.
-    pub fn build(&self) -> Result<Box<dyn ContactLaw>, String> {
+    pub fn build(&self) -> Result<Box<dyn ContactLaw>, InvalidParameter> {
         match self {
             LawSpec::OverlapArea(l) => l.validate().map(|_| Box::new(*l) as Box<dyn ContactLaw>),
             LawSpec::EquivalentDepth(l) => {
@@ -190,20 +191,5 @@ impl LawSpec {
             }
             LawSpec::Linear(l) => l.validate().map(|_| Box::new(*l) as Box<dyn ContactLaw>),
         }
-    }
-}
-
-pub(crate) fn positive(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{name} must be a finite number > 0, got {v}"))
-    }
-}
-pub(crate) fn non_negative(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{name} must be a finite number ≥ 0, got {v}"))
     }
 }

@@ -3,16 +3,15 @@
 //! A is the overlap area (m² per unit thickness), K_A the area stiffness (N/m³). The normal
 //! tangent stiffness is dF_n/dδ = K_A ℓ (ℓ the chord), which grows as √δ for curved contacts.
 //! After Tillemans & Herrmann (1995) and the area law PPDEM uses (Fu, Walton & Harvey 2012);
-//! physics.md §2.2. Optional viscous normal damping c_n = 2ζ√(m* K_A ℓ); Cundall–Strack friction
+//! docs/theory.md §2.2. Optional viscous normal damping c_n = 2ζ√(m* K_A ℓ); Cundall–Strack friction
 //! with k_t = ratio × K_A ℓ.
 //!
-//! Default K_A = 2.7×10¹² N/m³: physics.md §2.2's calibration for the paper's 4 mm rods at
+//! Default K_A = 2.7×10¹² N/m³: docs/theory.md §2.2's calibration for the paper's 4 mm rods at
 //! σ3 = 200 kPa (stiffness number κ ≈ 2000).
 
-use super::{
-    elastic_force, lens_chord, non_negative, positive, ContactForce, ContactLaw, PairMotion,
-};
+use super::{elastic_force, lens_chord, ContactForce, ContactLaw, PairMotion};
 use crate::narrow_phase::ContactGeometry;
+use crate::param::{non_negative, positive, InvalidParameter};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the overlap-area law.
@@ -38,7 +37,7 @@ impl Default for OverlapAreaLaw {
 }
 
 impl OverlapAreaLaw {
-    pub(crate) fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), InvalidParameter> {
         positive("contact.area_stiffness", self.area_stiffness)?;
         positive("contact.tangential_ratio", self.tangential_ratio)?;
         non_negative("contact.damping_ratio", self.damping_ratio)

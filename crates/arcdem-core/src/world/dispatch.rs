@@ -1,0 +1,132 @@
+//! Shape-pair dispatch: for a candidate pair (or a particle and a wall), choose the narrow-phase
+//! routine by the shapes (disc–disc fast path, general polyarc–polyarc, disc–wall,
+//! polyarc–wall), then the relative motion at the contact point and the contact law.
+
+use super::contacts::{ContactRecord, WallContact};
+use super::World;
+use crate::contact::law::{ContactLaw, PairMotion};
+use crate::narrow_phase::{
+    disc_disc, disc_wall, polyarc_polyarc_near, polyarc_wall, ContactGeometry,
+};
+
+impl World {
+    /// One pair: geometry, relative motion, law. Returns (record, new history, depth ratio).
+    pub(super) fn pair_contact(
+        &self,
+        a: usize,
+        b: usize,
+        hist: f64,
+        law: &dyn ContactLaw,
+        disc_fast: bool,
+    ) -> (ContactRecord, f64, f64) {
+        let p = &self.particles;
+        let d = p.pos[b] - p.pos[a];
+        let rb = self.particles.bounding[a] + self.particles.bounding[b];
+        if d.norm2() >= rb * rb {
+            return (ContactRecord::default(), 0.0, 0.0);
+        }
+        let (sa, sb) = (
+            &self.shapes[p.shape[a] as usize],
+            &self.shapes[p.shape[b] as usize],
+        );
+        let geom: Option<ContactGeometry> = if sa.is_disc() && sb.is_disc() {
+            disc_disc(
+                p.pos[a],
+                sa.bounding_radius(),
+                p.pos[b],
+                sb.bounding_radius(),
+                !disc_fast,
+            )
+        } else {
+            polyarc_polyarc_near(
+                self.arcs_of(a),
+                p.pos[a],
+                self.particles.bounding[a],
+                self.arcs_of(b),
+                p.pos[b],
+                self.particles.bounding[b],
+            )
+        };
+        let Some(g) = geom else {
+            return (ContactRecord::default(), 0.0, 0.0);
+        };
+        let ra = g.point - p.pos[a];
+        let rbv = g.point - p.pos[b];
+        let va = p.vel[a] + ra.perp() * p.omega[a];
+        let vb = p.vel[b] + rbv.perp() * p.omega[b];
+        let dv = vb - va;
+        let t = g.normal.perp();
+        let motion = PairMotion {
+            vn: dv.dot(g.normal),
+            vt: dv.dot(t),
+            mass: p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]),
+            friction: self.params.friction,
+            dt: self.params.dt,
+        };
+        let f = law.force(&g, &motion, hist);
+        let force = g.normal * f.normal + t * f.tangential;
+        let ratio = g.depth / self.particles.half_width[a].min(self.particles.half_width[b]);
+        (
+            ContactRecord {
+                active: true,
+                force,
+                point: g.point,
+                normal: g.normal,
+                normal_force: f.normal,
+                tangential_force: f.tangential,
+                normal_stiffness: f.normal_stiffness,
+                depth: g.depth,
+                sliding: f.sliding,
+            },
+            f.history,
+            ratio,
+        )
+    }
+
+    pub(super) fn wall_contact(&self, i: usize, w: usize, hist: f64) -> (WallContact, f64) {
+        let wall = &self.walls[w];
+        let p = &self.particles;
+        if wall.distance(p.pos[i]) >= self.particles.bounding[i] {
+            return (WallContact::default(), 0.0);
+        }
+        let shape = &self.shapes[p.shape[i] as usize];
+        let g = if shape.is_disc() {
+            disc_wall(
+                p.pos[i],
+                shape.bounding_radius(),
+                wall,
+                self.law.needs_area(),
+            )
+        } else {
+            polyarc_wall(self.arcs_of(i), wall.point, wall.normal)
+        };
+        let Some(g) = g else {
+            return (WallContact::default(), 0.0);
+        };
+        let r = g.point - p.pos[i];
+        let vp = p.vel[i] + r.perp() * p.omega[i];
+        let dv = wall.velocity - vp; // B (wall) relative to A (particle)
+        let t = g.normal.perp();
+        let motion = PairMotion {
+            vn: dv.dot(g.normal),
+            vt: dv.dot(t),
+            mass: p.mass[i],
+            friction: wall.friction,
+            dt: self.params.dt,
+        };
+        let f = self.law.force(&g, &motion, hist);
+        let on_wall = g.normal * f.normal + t * f.tangential;
+        let on_particle = -on_wall;
+        (
+            WallContact {
+                active: true,
+                force_on_particle: on_particle,
+                torque_on_particle: r.cross(on_particle),
+                kn: f.normal_stiffness,
+                kt: f.tangential_stiffness,
+                cn: f.normal_damping,
+            },
+            f.history,
+        )
+    }
+}

@@ -1,0 +1,295 @@
+//! The [`World`]: particle state (struct of arrays), walls, contacts, and the time step.
+//!
+//! [`World::step`] is the whole algorithm on one screen, in physical order. Every parallel
+//! stage writes to its own slot (a pair, a particle), and every sum is taken per particle in a
+//! fixed order, so the state after N steps is **bitwise identical for any number of threads**.
+//!
+//! The rooms: [`particles`] (storage and its saved form), [`state`] (the saved world),
+//! `contacts` (pairs, springs, records, adjacency, wall contacts), `dispatch` (which
+//! narrow-phase routine for which shape pair), `checks` (non-finite, escape, runaway overlap)
+//! and `diagnostics` (energies, powers, time step, state hash).
+
+mod checks;
+mod contacts;
+mod diagnostics;
+mod dispatch;
+pub mod particles;
+pub mod state;
+
+pub use checks::SimError;
+pub use contacts::ContactRecord;
+pub use particles::{ParticleState, Particles};
+pub use state::{StateError, WallHistory, WorldState};
+
+use crate::boundary::Wall;
+use crate::broad_phase::VerletList;
+use crate::contact::law::ContactLaw;
+use crate::dynamics::{local_damping_force, LocalDamping};
+use crate::math::Vec2;
+use crate::narrow_phase::WorldArc;
+use crate::shape::Polyarc;
+use contacts::WallContact;
+use particles::ParticleRow;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Smallest chunk a parallel stage hands to one thread: below this, splitting costs more than
+/// it saves (thread wake-ups dominate small worlds). Chunking never changes results.
+const MIN_CHUNK: usize = 256;
+
+/// Global parameters of a simulation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorldParams {
+    /// Gravity (m/s²).
+    pub gravity: Vec2,
+    /// Time step Δt (s).
+    pub dt: f64,
+    /// Local damping coefficient α.
+    pub local_damping: f64,
+    /// When local damping acts.
+    pub damping_mode: LocalDamping,
+    /// Particle–particle Coulomb coefficient μ = tan φ_μ.
+    pub friction: f64,
+    /// Verlet skin (m).
+    pub skin: f64,
+    /// Stop with [`SimError::RunawayOverlap`] beyond this depth / half-width.
+    pub max_overlap_ratio: f64,
+    /// Local damping acts on the velocity relative to this field (zero = absolute velocities).
+    #[serde(default)]
+    pub damping_frame: VelocityField,
+}
+
+/// An affine velocity field v(x) = v0 + L (x − x0) (m/s): the mean deformation of a specimen,
+/// relative to which local damping acts during shearing. Damping absolute velocities would put a
+/// net body force −α Σ|F| sign(v) on a specimen that moves as a whole (in a biaxial test with a
+/// rising bottom platen, every particle moves up), which the platens then carry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct VelocityField {
+    /// Velocity at `origin` (m/s).
+    pub v0: Vec2,
+    /// Reference point x0 (m).
+    pub origin: Vec2,
+    /// Velocity gradient L = [[∂vx/∂x, ∂vx/∂y], [∂vy/∂x, ∂vy/∂y]] (1/s).
+    pub gradient: [[f64; 2]; 2],
+}
+
+impl VelocityField {
+    /// v(x).
+    #[inline]
+    pub fn at(&self, x: Vec2) -> Vec2 {
+        let d = x - self.origin;
+        let l = &self.gradient;
+        self.v0 + Vec2::new(l[0][0] * d.x + l[0][1] * d.y, l[1][0] * d.x + l[1][1] * d.y)
+    }
+}
+
+impl Default for WorldParams {
+    fn default() -> Self {
+        WorldParams {
+            gravity: Vec2::ZERO,
+            dt: 1e-6,
+            local_damping: 0.0,
+            damping_mode: LocalDamping::Off,
+            friction: 0.0,
+            skin: 1e-4,
+            max_overlap_ratio: 0.5,
+            damping_frame: VelocityField::default(),
+        }
+    }
+}
+
+/// A DEM world: particles, shapes, walls, the contact law, and the time step.
+#[derive(Debug)]
+pub struct World {
+    /// Particle state.
+    pub particles: Particles,
+    /// Shapes referenced by `particles.shape`.
+    pub shapes: Vec<Polyarc>,
+    /// Rigid walls.
+    pub walls: Vec<Wall>,
+    /// Parameters.
+    pub params: WorldParams,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step_index: u64,
+    /// Candidate pairs.
+    pub neighbours: VerletList,
+    /// Contact records aligned with `neighbours.pairs`.
+    pub contacts: Vec<ContactRecord>,
+    law: Box<dyn ContactLaw>,
+    history: Vec<f64>,
+    adjacency_start: Vec<u32>,
+    adjacency: Vec<u32>,
+    wall_history: Vec<f64>,
+    wall_contacts: Vec<WallContact>,
+    arcs: Vec<WorldArc>,
+    arc_stride: usize,
+    max_depth_ratio: (f64, usize),
+}
+
+impl World {
+    /// An empty world with the given shapes, contact law and parameters.
+    pub fn new(shapes: Vec<Polyarc>, law: Box<dyn ContactLaw>, params: WorldParams) -> Self {
+        let arc_stride = shapes.iter().map(|s| s.arcs().len()).max().unwrap_or(1);
+        World {
+            particles: Particles::default(),
+            shapes,
+            walls: Vec::new(),
+            neighbours: VerletList::new(params.skin),
+            params,
+            time: 0.0,
+            step_index: 0,
+            contacts: Vec::new(),
+            law,
+            history: Vec::new(),
+            adjacency_start: Vec::new(),
+            adjacency: Vec::new(),
+            wall_history: Vec::new(),
+            wall_contacts: Vec::new(),
+            arcs: Vec::new(),
+            arc_stride,
+            max_depth_ratio: (0.0, 0),
+        }
+    }
+
+    /// The contact law.
+    pub fn law(&self) -> &dyn ContactLaw {
+        self.law.as_ref()
+    }
+
+    /// Replace the contact law (e.g. soft contacts during pluviation, the real ones afterwards).
+    /// Tangential histories are kept.
+    pub fn set_law(&mut self, law: Box<dyn ContactLaw>) {
+        self.law = law;
+    }
+
+    /// Add a particle of shape `shape` with density ρ (kg/m³): m = ρA, I = ρJ. Returns its id.
+    pub fn add_particle(&mut self, shape: usize, pos: Vec2, angle: f64, density: f64) -> usize {
+        let s = &self.shapes[shape];
+        let (m, i) = (density * s.area(), density * s.polar_moment());
+        self.add_particle_with_mass(shape, pos, angle, m, i)
+    }
+
+    /// Add a particle with explicit mass (kg/m) and inertia (kg·m), at rest. Returns its id.
+    pub fn add_particle_with_mass(
+        &mut self,
+        shape: usize,
+        pos: Vec2,
+        angle: f64,
+        mass: f64,
+        inertia: f64,
+    ) -> usize {
+        self.push_particle(ParticleRow {
+            pos,
+            angle,
+            mass,
+            inertia,
+            shape: shape as u32,
+            ..ParticleRow::at_rest()
+        })
+    }
+
+    /// Append a particle row, filling in its shape's cached data. Returns its id.
+    fn push_particle(&mut self, mut row: ParticleRow) -> usize {
+        let s = &self.shapes[row.shape as usize];
+        row.bounding = s.bounding_radius();
+        row.half_width = s.min_half_width();
+        self.particles.push(row);
+        self.neighbours = VerletList::new(self.params.skin); // force a rebuild
+        self.particles.len() - 1
+    }
+
+    /// Add a wall; returns its index.
+    pub fn add_wall(&mut self, wall: Wall) -> usize {
+        self.wall_history.clear(); // indexed particle × wall: the layout changes
+        self.walls.push(wall);
+        self.walls.len() - 1
+    }
+
+    /// Remove the particles for which `keep` is false (ids are compacted; histories reset).
+    pub fn retain_particles(&mut self, keep: impl Fn(usize) -> bool) {
+        let idx: Vec<usize> = (0..self.particles.len()).filter(|&i| keep(i)).collect();
+        self.particles.retain_indices(&idx);
+        self.neighbours = VerletList::new(self.params.skin);
+        self.history.clear();
+        self.contacts.clear();
+        self.wall_history.clear();
+    }
+
+    /// Advance one time step. The algorithm, in physical order.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        self.place_arcs(); // body frame → world frame
+        self.update_neighbours(); // Verlet list, rebuilt when a particle moved > skin/2
+        self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
+        self.wall_contacts(); // narrow phase + contact law, per particle and wall
+        self.sum_forces(); // contacts + walls + gravity + external loads, per particle
+        self.integrate(); // local damping, then central differences
+        self.move_walls(); // servo control and prescribed wall motion
+        self.time += self.params.dt;
+        self.step_index += 1;
+        self.check_state()
+    }
+
+    fn place_arcs(&mut self) {
+        let stride = self.arc_stride;
+        let n = self.particles.len();
+        self.arcs.resize(n * stride, WorldArc::default());
+        let (p, shapes) = (&self.particles, &self.shapes);
+        self.arcs
+            .par_chunks_mut(stride)
+            .with_min_len(MIN_CHUNK)
+            .enumerate()
+            .for_each(|(i, out)| {
+                let (s, c) = p.angle[i].sin_cos();
+                let shape = &shapes[p.shape[i] as usize];
+                for (slot, arc) in out.iter_mut().zip(WorldArc::placed(shape, p.pos[i], c, s)) {
+                    *slot = arc;
+                }
+            });
+    }
+
+    pub(super) fn arcs_of(&self, i: usize) -> &[WorldArc] {
+        let k = self.shapes[self.particles.shape[i] as usize].arcs().len();
+        &self.arcs[i * self.arc_stride..i * self.arc_stride + k]
+    }
+
+    fn integrate(&mut self) {
+        let dt = self.params.dt;
+        let alpha = self.params.local_damping;
+        let mode = self.params.damping_mode;
+        let frame = self.params.damping_frame;
+        let p = &mut self.particles;
+        let (force, torque, mass, inertia, contacts) =
+            (&p.force, &p.torque, &p.mass, &p.inertia, &p.contacts);
+        p.pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.angle.par_iter_mut().zip(p.omega.par_iter_mut()))
+            .with_min_len(MIN_CHUNK)
+            .enumerate()
+            .for_each(|(i, ((x, v), (th, w)))| {
+                let damp = alpha > 0.0 && mode.applies(contacts[i]);
+                let mut f = force[i];
+                let mut m = torque[i];
+                if damp {
+                    let u = *v - frame.at(*x);
+                    f.x += local_damping_force(alpha, f.x, u.x);
+                    f.y += local_damping_force(alpha, f.y, u.y);
+                    m += local_damping_force(alpha, m, *w);
+                }
+                *v += f * (dt / mass[i]);
+                *x += *v * dt;
+                *w += m * dt / inertia[i];
+                *th += *w * dt;
+            });
+    }
+
+    fn move_walls(&mut self) {
+        let dt = self.params.dt;
+        for w in &mut self.walls {
+            w.update_velocity(dt);
+            w.advance(dt);
+        }
+    }
+}

@@ -1,0 +1,353 @@
+//! The pipeline behind `arcdem pack`, `arcdem specimen`, `arcdem run` and `arcdem resume`:
+//! master pack → tilt and trim → consolidation → shearing → outputs, in a run folder.
+//!
+//! Each stage is a library [`arcdem_core::protocol::Stage`] driven in chunks of steps with a
+//! progress bar ([`driver`]); every `run.checkpoint_interval_s` of wall time the stage state and
+//! the world go to `checkpoint.json` (atomically), so `arcdem resume DIR` continues where the
+//! run stopped and repeats an uninterrupted run bit for bit ([`checkpoint`] holds the format and
+//! the resume policy). Finished stages leave `pack.json` and `specimen.json`, which later runs
+//! can reuse (`pack.file`, `specimen.file`). Config units become SI in [`crate::si`]; what is
+//! written is in [`crate::report`].
+
+mod checkpoint;
+mod driver;
+mod stages;
+
+pub use crate::report::{PackInfo, SpecimenInfo, Summary, SMOOTHING_WINDOW_STRAIN};
+
+use crate::config::Config;
+use crate::files::SavedWorld;
+use crate::output::write_atomic;
+use crate::si;
+use anyhow::{anyhow, bail, Context, Result};
+use arcdem_core::contact::law::LawSpec;
+use arcdem_core::protocol::specimen::{self, Rect};
+use arcdem_core::protocol::{ConsolidationPhase, ParticleMix, PluviationPhase, Pouring};
+use arcdem_core::World;
+use checkpoint::{CheckpointInfo, StageState, CHECKPOINT};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What a run folder is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Goal {
+    /// The master pack only.
+    Pack,
+    /// Pack and consolidated specimen.
+    Specimen,
+    /// The whole biaxial test.
+    Run,
+}
+
+/// How a pipeline ended.
+pub enum Outcome {
+    Pack(PackInfo),
+    Specimen(SpecimenInfo),
+    Run(Summary),
+    /// Stopped at `--stop-at-step` with a checkpoint written.
+    Stopped(u64),
+}
+
+pub struct Pipeline {
+    pub cfg: Config,
+    pub out: PathBuf,
+    pub quiet: bool,
+    pub stop_at_step: Option<u64>,
+    /// Resumed with `--set`: the keys whose values differ from the run folder's config.toml
+    /// (`config::changed_keys`); empty for a plain resume. Each must be `resumable` in the
+    /// checkpoint's stage.
+    pub changed: Vec<String>,
+    mix: ParticleMix,
+    law: LawSpec,
+    wall_time: f64,
+    clock: Instant,
+}
+
+impl Pipeline {
+    pub fn new(cfg: Config, out: &Path, quiet: bool, stop_at_step: Option<u64>) -> Result<Self> {
+        let mix = si::mix(&cfg);
+        mix.shapes().map_err(|e| anyhow!("particles: {e}"))?;
+        let law = cfg.contact.law.clone();
+        Ok(Pipeline {
+            cfg,
+            out: out.to_path_buf(),
+            quiet,
+            stop_at_step,
+            changed: Vec::new(),
+            mix,
+            law,
+            wall_time: 0.0,
+            clock: Instant::now(),
+        })
+    }
+
+    fn elapsed(&self) -> f64 {
+        self.wall_time + self.clock.elapsed().as_secs_f64()
+    }
+
+    /// Checks that need no physics: the specimen must fit the master pack at this δ.
+    pub fn precheck(&self) -> Result<()> {
+        let c = &self.cfg;
+        if !c.specimen.file.is_empty() || !c.pack.file.is_empty() {
+            return Ok(());
+        }
+        let area = self.mix.mean_area().map_err(|e| anyhow!("{e}"))?;
+        let width = si::mm(c.container.width_mm);
+        // the deposit's mean solid fraction is 0.84–0.86 (measured: 0.86 for the paper-size
+        // pack, whose soft contacts overlap more under its own weight); the lowest point of the
+        // free surface lies about one largest grain below the mean
+        let largest = self
+            .mix
+            .shapes()
+            .map_err(|e| anyhow!("{e}"))?
+            .iter()
+            .map(|s| 2.0 * s.bounding_radius())
+            .fold(0.0, f64::max);
+        let height = c.particles.count as f64 * area / (0.86 * width) - largest;
+        let m = si::mm(c.specimen.margin_mm);
+        let region = Rect {
+            x0: m,
+            y0: m,
+            x1: width - m,
+            y1: height - m,
+        };
+        let t = si::trim(c);
+        specimen::check_fits(&region, t.tilt, t.width, t.height).map_err(|e| {
+            anyhow!(
+                "specimen does not fit the master pack (particles.count = {} in a {} mm container makes a pack about {:.0} mm high): {e}",
+                c.particles.count,
+                c.container.width_mm,
+                height * 1e3
+            )
+        })
+    }
+
+    /// Run towards `goal`, resuming from the folder's checkpoint and finished stages if `resume`.
+    pub fn execute(&mut self, goal: Goal, resume: bool) -> Result<Outcome> {
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("creating {}", self.out.display()))?;
+        let ckpt_path = self.out.join(CHECKPOINT);
+        if !resume {
+            self.precheck()?;
+            self.write_config()?;
+            write_atomic(
+                &self.out.join("job.json"),
+                serde_json::to_string_pretty(&serde_json::json!({ "goal": goal }))?.as_bytes(),
+            )?;
+            for stale in [CHECKPOINT, "pack.json", "specimen.json"] {
+                let _ = std::fs::remove_file(self.out.join(stale));
+            }
+        }
+        if resume && !ckpt_path.is_file() {
+            let finished = match goal {
+                Goal::Pack => "pack_summary.json",
+                Goal::Specimen => "specimen_summary.json",
+                Goal::Run => "summary.json",
+            };
+            if self.out.join(finished).is_file() {
+                bail!(
+                    "nothing to resume: {} has finished ({finished} is there, no checkpoint.json)",
+                    self.out.display()
+                );
+            }
+        }
+        let mut pending: Option<(StageState, World)> = None;
+        if resume && ckpt_path.is_file() {
+            let saved: SavedWorld<CheckpointInfo> =
+                SavedWorld::load(&ckpt_path, "arcdem-checkpoint")?;
+            self.wall_time = saved.info.wall_time_s;
+            let world = saved.world()?;
+            pending = Some((saved.info.stage, world));
+        }
+        if !self.changed.is_empty() {
+            self.check_changes(goal, pending.as_ref())?;
+            self.write_config()?;
+        }
+        self.clock = Instant::now();
+        if let Some((stage, world)) = pending {
+            return self.resume_stage(goal, stage, world);
+        }
+        // a saved specimen?
+        let spec_path = self.out.join("specimen.json");
+        let reuse = if !self.cfg.specimen.file.is_empty() {
+            Some(PathBuf::from(&self.cfg.specimen.file))
+        } else if resume && spec_path.is_file() && goal != Goal::Pack {
+            Some(spec_path)
+        } else {
+            None
+        };
+        if let Some(path) = reuse {
+            let specimen = self.load_specimen(&path)?;
+            return self.after_specimen(goal, Some(specimen));
+        }
+        // a saved master pack?
+        let pack_path = self.out.join("pack.json");
+        let reuse_pack = if !self.cfg.pack.file.is_empty() {
+            Some(PathBuf::from(&self.cfg.pack.file))
+        } else if resume && pack_path.is_file() {
+            Some(pack_path)
+        } else {
+            None
+        };
+        let pack = if let Some(path) = reuse_pack {
+            let saved: SavedWorld<PackInfo> = SavedWorld::load(&path, "arcdem-pack")?;
+            self.check_mix(&path, "master pack", &saved.mix)?;
+            Some((saved.world()?, saved.info))
+        } else {
+            let (pl, w) = self.start_pluviation()?;
+            self.pluviate(goal, w, pl)?
+        };
+        self.after_pack(goal, pack)
+    }
+
+    fn write_config(&self) -> Result<()> {
+        write_atomic(
+            &self.out.join("config.toml"),
+            toml::to_string_pretty(&self.cfg)?.as_bytes(),
+        )
+    }
+
+    /// Go on with the stage a checkpoint was taken in. A resume with changed settings
+    /// (`self.changed`, already checked by `check_changes`) takes the limits and criteria the
+    /// stage re-reads; what the stage has fixed stays the checkpoint's.
+    fn resume_stage(&mut self, goal: Goal, stage: StageState, mut world: World) -> Result<Outcome> {
+        let changed = !self.changed.is_empty();
+        match stage {
+            StageState::Shear {
+                specimen,
+                mut biaxial,
+            } => {
+                if changed {
+                    // a changed test.max_axial_strain extends (or ends) the test, a changed
+                    // test.record_strain the recording from here on; the loading itself
+                    // (rate, ramp, damping, boundary) stays the checkpoint's: `resumable`
+                    let t = &self.cfg.test;
+                    biaxial.params.max_axial_strain = t.max_axial_strain;
+                    biaxial.params.record_strain = t.record_strain;
+                    biaxial.done = false;
+                }
+                self.shear(goal, world, specimen, Some(biaxial))
+            }
+            StageState::Consolidation { mut consolidation } => {
+                if changed {
+                    // new limits and criteria from the changed config; a stage that gave up
+                    // at its time limit goes on
+                    si::update_consolidation_limits(&self.cfg, &mut consolidation.params);
+                    if consolidation.phase == ConsolidationPhase::Done && !consolidation.converged {
+                        consolidation.phase = if consolidation.compaction_void_ratio.is_some() {
+                            ConsolidationPhase::Equilibration
+                        } else {
+                            ConsolidationPhase::Compaction
+                        };
+                    }
+                }
+                let specimen = self.consolidate(goal, world, consolidation)?;
+                self.after_specimen(goal, specimen)
+            }
+            StageState::Pack { mut pluviation } => {
+                if changed {
+                    si::update_pack_limits(&self.cfg, &mut pluviation);
+                    if pluviation.phase == PluviationPhase::Done && !pluviation.settled {
+                        pluviation.phase = PluviationPhase::Settling;
+                    }
+                    // the pouring law may have changed: new stiffness, new time step
+                    let law = si::pack_law(&self.cfg);
+                    world.set_law(law.build().map_err(|e| anyhow!("{e}"))?);
+                    world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&law)?;
+                }
+                let pouring = Pouring {
+                    pluviation,
+                    density: self.mix.density,
+                };
+                let pack = self.pluviate(goal, world, pouring)?;
+                self.after_pack(goal, pack)
+            }
+        }
+    }
+
+    /// Load a saved specimen, refusing one that the config would half use.
+    fn load_specimen(&self, path: &Path) -> Result<(World, SpecimenInfo)> {
+        let saved: SavedWorld<SpecimenInfo> = SavedWorld::load(path, "arcdem-specimen")?;
+        self.check_mix(path, "specimen", &saved.mix)?;
+        // a loaded specimen keeps the law (and time step) it was consolidated with: a
+        // different [contact.law] in the config would be ignored silently, so refuse it
+        if saved.law != self.law {
+            bail!(
+                "{}: this specimen was consolidated with the contact law {:?}, but [contact.law] says {:?}; a saved specimen keeps its own law, so make [contact.law] match the file or make a new specimen",
+                path.display(),
+                saved.law,
+                self.law
+            );
+        }
+        // a specimen is consolidated at one confining pressure: shearing it under another
+        // σ3 would start from a state out of equilibrium with the lateral walls
+        let (was, now) = (
+            saved.info.confining_pressure_kpa,
+            self.cfg.test.confining_pressure_kpa,
+        );
+        if (was - now).abs() > 1e-9 * was.abs().max(now.abs()) {
+            bail!(
+                "{}: this specimen was consolidated at {was} kPa, but test.confining_pressure_kpa = {now}; set it to {was}, or make a specimen at {now} kPa from the master pack (pack.file, arcdem specimen)",
+                path.display()
+            );
+        }
+        Ok((saved.world()?, saved.info))
+    }
+
+    /// A saved pack or specimen keeps its own grains, while the shear takes the mean size (of
+    /// the inertial number) and the density from [particles]: a config describing other grains
+    /// would be half used, so it is refused.
+    fn check_mix(&self, path: &Path, what: &str, mix: &ParticleMix) -> Result<()> {
+        if *mix != self.mix {
+            bail!(
+                "{}: this {what} is made of {}, but [particles] describes {}; a saved {what} keeps its own grains, so make [particles] match the file",
+                path.display(),
+                mix.describe(),
+                self.mix.describe()
+            );
+        }
+        Ok(())
+    }
+
+    fn stopped(&self) -> Outcome {
+        Outcome::Stopped(self.stop_at_step.unwrap_or(0))
+    }
+
+    /// From a finished master pack (None: stopped on request) to the goal.
+    fn after_pack(&mut self, goal: Goal, pack: Option<(World, PackInfo)>) -> Result<Outcome> {
+        let Some((pack, pack_info)) = pack else {
+            return Ok(self.stopped());
+        };
+        if goal == Goal::Pack {
+            let _ = std::fs::remove_file(self.out.join(CHECKPOINT));
+            return Ok(Outcome::Pack(pack_info));
+        }
+        let (w, c) = self.start_consolidation(&pack, &pack_info)?;
+        let specimen = self.consolidate(goal, w, c)?;
+        self.after_specimen(goal, specimen)
+    }
+
+    /// From a consolidated specimen (None: stopped on request) to the goal.
+    fn after_specimen(
+        &mut self,
+        goal: Goal,
+        specimen: Option<(World, SpecimenInfo)>,
+    ) -> Result<Outcome> {
+        let Some((world, info)) = specimen else {
+            return Ok(self.stopped());
+        };
+        if goal == Goal::Specimen {
+            let _ = std::fs::remove_file(self.out.join(CHECKPOINT));
+            return Ok(Outcome::Specimen(info));
+        }
+        self.shear(goal, world, info, None)
+    }
+
+    fn critical_dt(&self, law: &LawSpec) -> Result<f64> {
+        self.mix
+            .critical_time_step(law)
+            .map_err(|e| anyhow!("contact law: {e}"))
+    }
+}

@@ -1,0 +1,381 @@
+//! What a run writes: the stage reports (`pack_summary.json`, `specimen_summary.json`, the
+//! typed [`Summary`] of `summary.json`), `history.csv`, and the pictures. File names, columns
+//! and keys are a public interface (docs/outputs.md): keep them stable.
+
+use crate::config::Config;
+use crate::files::SavedWorld;
+use crate::output::{csv_bytes, write_atomic};
+use crate::plots::{self, Colouring};
+use anyhow::Result;
+use arcdem_core::contact::law::LawSpec;
+use arcdem_core::measure::{friction_angle, ShearStatistics, BOTTOM, LEFT, RIGHT, TOP};
+use arcdem_core::protocol::biaxial::QUASI_STATIC_INERTIAL_NUMBER;
+use arcdem_core::protocol::{Biaxial, ParticleMix};
+use arcdem_core::World;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The measures of a master pack (`pack.json` info, `pack_summary.json`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PackInfo {
+    pub particles: usize,
+    pub class_counts: Vec<usize>,
+    pub container_width_mm: f64,
+    pub free_surface_mm: f64,
+    pub void_ratio: f64,
+    pub coordination_number: f64,
+    pub fabric_direction_deg: f64,
+    pub fabric_magnitude: f64,
+    pub settled: bool,
+    pub simulated_time_s: f64,
+    pub time_step_s: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub seed: u64,
+}
+
+/// The measures of a consolidated specimen (`specimen.json` info, `specimen_summary.json`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SpecimenInfo {
+    pub particles: usize,
+    pub class_counts: Vec<usize>,
+    pub tilt_angle_deg: f64,
+    pub confining_pressure_kpa: f64,
+    pub width_mm: f64,
+    pub height_mm: f64,
+    pub void_ratio: f64,
+    pub target_void_ratio: f64,
+    pub void_ratio_within_tolerance: bool,
+    /// Why the void ratio missed the target, and what to change ("" when within tolerance).
+    #[serde(default)]
+    pub void_ratio_note: String,
+    pub compaction_void_ratio: Option<f64>,
+    pub compaction_time_s: Option<f64>,
+    pub coordination_number: f64,
+    pub fabric_direction_deg: f64,
+    pub fabric_magnitude: f64,
+    pub contact_fabric_anisotropy: f64,
+    pub contact_fabric_direction_deg: f64,
+    pub wall_stress_kpa: [f64; 4],
+    pub max_wall_stress_error: f64,
+    pub unbalanced_force_ratio: f64,
+    pub mean_speed_mm_s: f64,
+    pub converged: bool,
+    pub consolidation_time_s: f64,
+    pub time_step_s: f64,
+    pub wall_time_s: f64,
+    pub seed: u64,
+}
+
+/// Width (axial strain) of the running mean behind the smoothed peak in summary.json.
+pub const SMOOTHING_WINDOW_STRAIN: f64 = 0.005;
+
+/// `summary.json`: the result of a biaxial test (units in the names; strains as fractions,
+/// compression positive). The statistics come from [`ShearStatistics`]. Written with its keys
+/// in alphabetical order (as a JSON map).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    pub peak_stress_ratio_wall: f64,
+    pub peak_friction_angle_wall_deg: f64,
+    pub axial_strain_at_peak_wall: Option<f64>,
+    pub peak_stress_ratio_wall_smoothed: f64,
+    pub peak_friction_angle_wall_smoothed_deg: f64,
+    pub axial_strain_at_smoothed_peak_wall: Option<f64>,
+    pub smoothing_window_strain: f64,
+    pub mean_damping_power_ratio: f64,
+    pub residual_stress_ratio_wall: f64,
+    pub max_contraction_volumetric_strain: f64,
+    pub final_volumetric_strain: Option<f64>,
+    pub initial_void_ratio: f64,
+    pub final_void_ratio: Option<f64>,
+    pub particles: usize,
+    pub boundary: String,
+    /// The specimen's own δ: a loaded specimen.file keeps the δ it was cut at, whatever
+    /// specimen.tilt_angle_deg says.
+    pub tilt_angle_deg: f64,
+    pub confining_pressure_kpa: f64,
+    pub initial_fabric_direction_deg: f64,
+    pub initial_fabric_magnitude: f64,
+    pub initial_width_mm: f64,
+    pub initial_height_mm: f64,
+    pub axial_strain_rate_per_s: f64,
+    pub platen_speed_mm_s: f64,
+    pub max_inertial_number: f64,
+    pub quasi_static: bool,
+    pub quasi_static_note: String,
+    pub max_sigma3_servo_error: f64,
+    pub max_vertical_wall_imbalance: f64,
+    pub mean_vertical_wall_imbalance: f64,
+    pub max_axial_strain: f64,
+    pub records: usize,
+    pub steps: u64,
+    pub time_step_s: f64,
+    pub wall_time_s: f64,
+    pub seed: u64,
+}
+
+impl Summary {
+    /// The summary of the finished shear `b` of the specimen `spec`.
+    pub fn of(c: &Config, spec: &SpecimenInfo, b: &Biaxial, world: &World, wall: f64) -> Summary {
+        let s: ShearStatistics = b.statistics(SMOOTHING_WINDOW_STRAIN);
+        let (k, r) = s.peak.unwrap_or((0, f64::NAN));
+        let (ks, rs) = s.smoothed_peak.unwrap_or((0, f64::NAN));
+        let rec = &b.records;
+        let last = rec.last();
+        let max_i = s.max_inertial_number;
+        let quasi = max_i < QUASI_STATIC_INERTIAL_NUMBER;
+        Summary {
+            peak_stress_ratio_wall: r,
+            peak_friction_angle_wall_deg: friction_angle(r).to_degrees(),
+            axial_strain_at_peak_wall: rec.get(k).map(|x| x.axial_strain),
+            peak_stress_ratio_wall_smoothed: rs,
+            peak_friction_angle_wall_smoothed_deg: friction_angle(rs).to_degrees(),
+            axial_strain_at_smoothed_peak_wall: rec.get(ks).map(|x| x.axial_strain),
+            smoothing_window_strain: SMOOTHING_WINDOW_STRAIN,
+            mean_damping_power_ratio: s.mean_damping_power_ratio,
+            residual_stress_ratio_wall: s.residual_stress_ratio,
+            max_contraction_volumetric_strain: s.max_contraction_volumetric_strain,
+            final_volumetric_strain: last.map(|x| x.volumetric_strain),
+            initial_void_ratio: spec.void_ratio,
+            final_void_ratio: last.map(|x| x.void_ratio),
+            particles: world.particles.len(),
+            boundary: b.params.boundary.name().to_string(),
+            tilt_angle_deg: spec.tilt_angle_deg,
+            confining_pressure_kpa: c.test.confining_pressure_kpa,
+            initial_fabric_direction_deg: spec.fabric_direction_deg,
+            initial_fabric_magnitude: spec.fabric_magnitude,
+            initial_width_mm: spec.width_mm,
+            initial_height_mm: spec.height_mm,
+            axial_strain_rate_per_s: b.params.strain_rate,
+            platen_speed_mm_s: b.platen_speed * 1e3,
+            max_inertial_number: max_i,
+            quasi_static: quasi,
+            quasi_static_note: if quasi {
+                format!("the inertial number stayed below {QUASI_STATIC_INERTIAL_NUMBER} (max {max_i:.2e})")
+            } else {
+                format!("NOT quasi-static: the inertial number reached {max_i:.2e} > {QUASI_STATIC_INERTIAL_NUMBER}; lower test.inertial_number")
+            },
+            max_sigma3_servo_error: s.max_sigma3_servo_error,
+            max_vertical_wall_imbalance: s.max_vertical_wall_imbalance,
+            mean_vertical_wall_imbalance: s.mean_vertical_wall_imbalance,
+            max_axial_strain: b.params.max_axial_strain,
+            records: rec.len(),
+            steps: world.step_index,
+            time_step_s: world.params.dt,
+            wall_time_s: wall,
+            seed: c.seed,
+        }
+    }
+
+    /// The JSON text of `summary.json` (keys sorted, two-space indent).
+    pub fn to_json(&self) -> Result<String> {
+        Ok(serde_json::to_string_pretty(&serde_json::to_value(self)?)?)
+    }
+}
+
+/// history.csv: one row per record; units in the column names.
+pub const HISTORY_COLUMNS: [&str; 22] = [
+    "step",
+    "time_s",
+    "axial_strain",
+    "volumetric_strain",
+    "sigma1_wall_kpa",
+    "sigma3_wall_kpa",
+    "stress_ratio_wall",
+    "void_ratio",
+    "coordination_number",
+    "inertial_number",
+    "unbalanced_force_ratio",
+    "width_mm",
+    "height_mm",
+    "sigma_bottom_kpa",
+    "sigma_top_kpa",
+    "sigma_left_kpa",
+    "sigma_right_kpa",
+    "shear_bottom_n_per_m",
+    "shear_top_n_per_m",
+    "shear_left_n_per_m",
+    "shear_right_n_per_m",
+    "damping_power_ratio",
+];
+
+/// Write `history.csv` of the shear `b` so far.
+pub fn write_history(path: &Path, b: &Biaxial) -> Result<()> {
+    let rows: Vec<Vec<String>> = b
+        .records
+        .iter()
+        .map(|r| {
+            vec![
+                r.step.to_string(),
+                format!("{:.6e}", r.time),
+                format!("{:.6e}", r.axial_strain),
+                format!("{:.6e}", r.volumetric_strain),
+                format!("{:.4}", r.sigma1 * 1e-3),
+                format!("{:.4}", r.sigma3 * 1e-3),
+                format!("{:.5}", r.stress_ratio),
+                format!("{:.5}", r.void_ratio),
+                format!("{:.4}", r.coordination_number),
+                format!("{:.4e}", r.inertial_number),
+                format!("{:.4e}", r.unbalanced_ratio),
+                format!("{:.5}", r.width * 1e3),
+                format!("{:.5}", r.height * 1e3),
+                format!("{:.4}", r.wall_stress[0] * 1e-3),
+                format!("{:.4}", r.wall_stress[1] * 1e-3),
+                format!("{:.4}", r.wall_stress[2] * 1e-3),
+                format!("{:.4}", r.wall_stress[3] * 1e-3),
+                format!("{:.4e}", r.wall_shear[0]),
+                format!("{:.4e}", r.wall_shear[1]),
+                format!("{:.4e}", r.wall_shear[2]),
+                format!("{:.4e}", r.wall_shear[3]),
+                format!("{:.4e}", r.damping_power_ratio),
+            ]
+        })
+        .collect();
+    write_atomic(path, &csv_bytes(&HISTORY_COLUMNS, &rows)?)
+}
+
+/// The one way a finished stage is written: the world with its report (`NAME.json`, format
+/// `arcdem-NAME`) and the report alone (`NAME_summary.json`).
+pub fn save_stage<I: Serialize + serde::de::DeserializeOwned + Clone>(
+    out: &Path,
+    name: &str,
+    world: &World,
+    mix: &ParticleMix,
+    law: &LawSpec,
+    info: &I,
+) -> Result<()> {
+    SavedWorld::capture(&format!("arcdem-{name}"), world, mix, law, info.clone())
+        .save(&out.join(format!("{name}.json")))?;
+    write_atomic(
+        &out.join(format!("{name}_summary.json")),
+        serde_json::to_string_pretty(info)?.as_bytes(),
+    )
+}
+
+/// `pack.png` and `pack_rose.png`.
+/// `width` is the container's (m).
+pub fn pack_pictures(out: &Path, world: &World, width: f64, info: &PackInfo) -> Result<()> {
+    let top = (0..world.particles.len())
+        .map(|i| world.particles.pos[i].y + world.bounding_radius(i))
+        .fold(0.0, f64::max);
+    plots::draw_world(
+        world,
+        [0.0, 0.0, width, top],
+        Colouring::Size,
+        &format!(
+            "master pack: {} particles, Δ = {:.3}, θ̄ = {:.1}°",
+            info.particles, info.fabric_magnitude, info.fabric_direction_deg
+        ),
+        &out.join("pack.png"),
+    )?;
+    plots::rose(
+        &world.particles.angle,
+        12,
+        &format!(
+            "master pack long axes: Δ = {:.3}, θ̄ = {:.1}°",
+            info.fabric_magnitude, info.fabric_direction_deg
+        ),
+        &out.join("pack_rose.png"),
+    )
+}
+
+/// `specimen.png`, `specimen_sizes.png` and `specimen_rose.png`.
+pub fn specimen_pictures(out: &Path, world: &World, info: &SpecimenInfo) -> Result<()> {
+    let bounds = wall_box(world);
+    plots::draw_world(
+        world,
+        bounds,
+        Colouring::Orientation,
+        &format!(
+            "specimen δ = {}°: {} particles, e = {:.3}, Δ = {:.3}, θ̄ = {:.1}° (colour = long-axis angle)",
+            info.tilt_angle_deg, info.particles, info.void_ratio, info.fabric_magnitude, info.fabric_direction_deg
+        ),
+        &out.join("specimen.png"),
+    )?;
+    plots::draw_world(
+        world,
+        bounds,
+        Colouring::Size,
+        &format!("specimen δ = {}°: size classes", info.tilt_angle_deg),
+        &out.join("specimen_sizes.png"),
+    )?;
+    plots::rose(
+        &world.particles.angle,
+        12,
+        &format!(
+            "specimen δ = {}°: long axes, Δ = {:.3}, θ̄ = {:.1}°",
+            info.tilt_angle_deg, info.fabric_magnitude, info.fabric_direction_deg
+        ),
+        &out.join("specimen_rose.png"),
+    )
+}
+
+/// `curves.png` (σ1/σ3 and εv against ε1) and `final.png` (the specimen after shearing).
+pub fn shear_pictures(
+    out: &Path,
+    world: &World,
+    b: &Biaxial,
+    spec: &SpecimenInfo,
+    summary: &Summary,
+) -> Result<()> {
+    let pts: Vec<(f64, f64, f64)> = b
+        .records
+        .iter()
+        .map(|r| {
+            (
+                100.0 * r.axial_strain,
+                r.stress_ratio,
+                100.0 * r.volumetric_strain,
+            )
+        })
+        .collect();
+    plots::curves(
+        &[(
+            format!("δ = {}°, {}", spec.tilt_angle_deg, summary.boundary),
+            pts,
+        )],
+        &format!(
+            "biaxial test, σ3 = {} kPa, e0 = {:.3}, φp = {:.1}°",
+            summary.confining_pressure_kpa, spec.void_ratio, summary.peak_friction_angle_wall_deg
+        ),
+        None,
+        &out.join("curves.png"),
+    )?;
+    plots::draw_world(
+        world,
+        wall_box(world),
+        Colouring::Orientation,
+        &format!(
+            "after shearing to ε1 = {:.1} %",
+            100.0 * b.axial_strain(world)
+        ),
+        &out.join("final.png"),
+    )
+}
+
+/// The box [x0, y0, x1, y1] (m) enclosed by a specimen's four walls, for pictures.
+fn wall_box(world: &World) -> [f64; 4] {
+    let w = &world.walls;
+    [
+        w[LEFT].point.x,
+        w[BOTTOM].point.y,
+        w[RIGHT].point.x,
+        w[TOP].point.y,
+    ]
+}
+
+/// Why a consolidated specimen's void ratio `e` missed `target` ± `tol`, and what to change.
+pub fn void_ratio_note(e: f64, target: f64, tol: f64, compaction: Option<f64>) -> String {
+    if (e - target).abs() <= tol {
+        String::new()
+    } else if e < target {
+        format!(
+            "the consolidated specimen's void ratio {e:.4} is below the target {target} − {tol}{}: the trimmed specimen was denser than the target under σ3 already at the full friction, and consolidation can only compact. Pluviate a looser master pack (a higher pack.friction_deg, a larger pack.curtain_solid_fraction, a smaller pack.drop_height_mm) or change specimen.target_void_ratio",
+            compaction.map(|c| format!(" (friction restored at {c:.4})")).unwrap_or_default()
+        )
+    } else {
+        format!(
+            "the consolidated specimen's void ratio {e:.4} is above the target {target} + {tol}: lower specimen.compaction_friction_deg"
+        )
+    }
+}
