@@ -1,7 +1,9 @@
 //! Pluviate a small master pack and print its fabric: `cargo run --release --example pluviate -- N WIDTH_MM`.
+#[path = "../tests/common/mod.rs"]
+mod common;
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::measure::{coordination_number, orientation_fabric};
-use arcdem_core::protocol::{ParticleMix, Pluviation, PluviationParams, PluviationPhase};
+use arcdem_core::protocol::{ParticleMix, Pluviation, PluviationPhase};
 use std::time::Instant;
 
 fn main() {
@@ -10,23 +12,8 @@ fn main() {
     let width: f64 = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(40.0) * 1e-3;
     let scale: f64 = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(0.01);
     let mix = ParticleMix::paper();
-    let params = PluviationParams {
-        count: n,
-        container_width: width,
-        drop_height: 0.02,
-        curtain_height: 0.02,
-        curtain_solid_fraction: 0.3,
-        orientation_spread: std::f64::consts::PI,
-        friction: 30f64.to_radians().tan(),
-        wall_friction: 10f64.to_radians().tan(),
-        rain_damping: 0.0,
-        settle_damping: 0.7,
-        settle_kinetic_ratio: 1e-6,
-        settle_unbalanced_ratio: 1e-3,
-        max_time: 5.0,
-        check_every: 100,
-        seed: 1,
-    };
+    // the parameters the protocol tests pluviate with (tests/common/mod.rs), 5 s at most, seed 1
+    let params = common::pluviation_params(n, width);
     let law = LawSpec::default().scaled(scale, Some(0.3));
     let (mut pl, mut w) =
         Pluviation::start(params, &mix, mix.shapes().unwrap(), &law, 0.25).unwrap();

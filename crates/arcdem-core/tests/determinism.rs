@@ -1,11 +1,11 @@
 //! Broad phase = all pairs; results bitwise identical for 1 and 2 threads.
+mod common;
 use arcdem_core::boundary::Wall;
 use arcdem_core::broad_phase::{all_pairs, cell_grid_pairs};
 use arcdem_core::contact::law::LawSpec;
-use arcdem_core::dynamics::LocalDamping;
 use arcdem_core::math::Vec2;
-use arcdem_core::shape::{EndArc, Oval};
-use arcdem_core::{World, WorldParams};
+use arcdem_core::World;
+use common::{oval, settling_params};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 
@@ -21,24 +21,12 @@ proptest! {
 }
 
 fn falling_pack() -> World {
-    let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
-        .iter()
-        .map(|&a| {
-            Oval::new(a, a / 2.0, EndArc::AreaPreserving)
-                .unwrap()
-                .polyarc()
-                .unwrap()
-        })
-        .collect();
-    let params = WorldParams {
-        gravity: Vec2::new(0.0, -9.81),
-        dt: 2e-7,
-        friction: 0.5774,
-        local_damping: 0.7,
-        damping_mode: LocalDamping::Contacting,
-        ..Default::default()
-    };
-    let mut w = World::new(shapes, LawSpec::default().build().unwrap(), params);
+    let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3].map(oval).to_vec();
+    let mut w = World::new(
+        shapes,
+        LawSpec::default().build().unwrap(),
+        settling_params(),
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     for r in 0..14 {
         for c in 0..20 {

@@ -1,5 +1,6 @@
 //! Dynamics: conservation laws in free collisions, restitution, sliding on an incline, a pile
 //! at rest, and the stress servo.
+mod common;
 use arcdem_core::boundary::{AxisControl, Wall};
 use arcdem_core::contact::law::{
     damping_ratio_for_restitution, LawSpec, LinearSpringDashpot, OverlapAreaLaw,
@@ -8,15 +9,9 @@ use arcdem_core::dynamics::LocalDamping;
 use arcdem_core::math::Vec2;
 use arcdem_core::shape::{EndArc, Oval, Polyarc};
 use arcdem_core::{World, WorldParams};
+use common::{oval, settling_params};
 
 const RHO: f64 = 7800.0;
-
-fn oval(a: f64) -> Polyarc {
-    Oval::new(a, a / 2.0, EndArc::AreaPreserving)
-        .unwrap()
-        .polyarc()
-        .unwrap()
-}
 
 fn area_law(zeta: f64) -> LawSpec {
     LawSpec::OverlapArea(OverlapAreaLaw {
@@ -238,16 +233,7 @@ fn box_walls(w: &mut World, width: f64, height: f64, mu: f64) {
 /// Ovals on a loose lattice in a box, ready to fall.
 pub fn oval_rain(cols: usize, rows: usize) -> World {
     let shapes = vec![oval(2e-3), oval(1.5e-3), oval(1.2e-3)];
-    let params = WorldParams {
-        gravity: Vec2::new(0.0, -9.81),
-        dt: 2e-7,
-        friction: 0.5774,
-        local_damping: 0.7,
-        damping_mode: LocalDamping::Contacting,
-        skin: 0.1e-3,
-        ..Default::default()
-    };
-    let mut w = World::new(shapes, area_law(0.3).build().unwrap(), params);
+    let mut w = World::new(shapes, area_law(0.3).build().unwrap(), settling_params());
     let pitch = 4.4e-3;
     for r in 0..rows {
         for c in 0..cols {

@@ -3,15 +3,16 @@
 mod common;
 use arcdem_core::math::Vec2;
 use arcdem_core::narrow_phase::{disc_disc, polyarc_polyarc, polyarc_polyarc_near, polyarc_wall};
-use arcdem_core::shape::{EndArc, Oval, Polyarc};
+use arcdem_core::shape::Polyarc;
 use common::*;
 use proptest::prelude::*;
 
-fn oval(a: f64) -> Polyarc {
-    Oval::new(a, a / 2.0, EndArc::AreaPreserving)
-        .unwrap()
-        .polyarc()
-        .unwrap()
+/// Where B's centroid goes, in direction angle `dir` from A's centroid at the origin, for the
+/// support lines of A (at angle `ta`) and B (at `tb`) normal to that direction to overlap by
+/// `depth` (negative: a gap).
+fn offset_for_depth(a: &Polyarc, ta: f64, b: &Polyarc, tb: f64, dir: f64, depth: f64) -> Vec2 {
+    let gap = a.support(dir - ta) + b.support(dir + std::f64::consts::PI - tb);
+    Vec2::from_angle(dir) * (gap - depth)
 }
 
 /// Overlap by polygon clipping: (area, centroid).
@@ -35,12 +36,8 @@ fn overlap_matches_polygon_clipping_including_arc_junctions() {
     for k in 0..40 {
         let ta = 0.37 * k as f64;
         let tb = -0.91 * k as f64 + 0.2;
-        let dir = Vec2::from_angle(0.23 * k as f64);
-        // place B along dir so that the support gap is −depth
         let depth = 0.02e-3 + 0.06e-3 * (k % 6) as f64;
-        let ha = a.support(dir.angle() - ta);
-        let hb = b.support((-dir).angle() - tb);
-        let xb = dir * (ha + hb - depth);
+        let xb = offset_for_depth(&a, ta, &b, tb, 0.23 * k as f64, depth);
         let (ca, cc) = clipped(&a, Vec2::ZERO, ta, &b, xb, tb);
         let g = polyarc_polyarc(&world_arcs(&a, Vec2::ZERO, ta), &world_arcs(&b, xb, tb));
         let Some(g) = g else {
@@ -173,9 +170,7 @@ proptest! {
     fn swapping_bodies_reverses_normal_only((ta, tb, dir, depth_frac, _x, _y) in arb_pose()) {
         let a = oval(2e-3);
         let b = oval(1e-3);
-        let d = Vec2::from_angle(dir);
-        let gap = a.support(dir - ta) + b.support(dir + std::f64::consts::PI - tb);
-        let xb = d * (gap - depth_frac * 0.5e-3);
+        let xb = offset_for_depth(&a, ta, &b, tb, dir, depth_frac * 0.5e-3);
         let g1 = polyarc_polyarc(&world_arcs(&a, Vec2::ZERO, ta), &world_arcs(&b, xb, tb));
         let g2 = polyarc_polyarc(&world_arcs(&b, xb, tb), &world_arcs(&a, Vec2::ZERO, ta));
         prop_assert_eq!(g1.is_some(), g2.is_some());
@@ -192,9 +187,7 @@ proptest! {
     fn invariant_under_rigid_motion((ta, tb, dir, depth_frac, x, y) in arb_pose(), rot in 0.0..6.3f64) {
         let a = oval(4e-3);
         let b = oval(2e-3);
-        let d = Vec2::from_angle(dir);
-        let gap = a.support(dir - ta) + b.support(dir + std::f64::consts::PI - tb);
-        let xb = d * (gap - depth_frac * 0.5e-3);
+        let xb = offset_for_depth(&a, ta, &b, tb, dir, depth_frac * 0.5e-3);
         let g = polyarc_polyarc(&world_arcs(&a, Vec2::ZERO, ta), &world_arcs(&b, xb, tb));
         let shift = Vec2::new(x, y) * 0.05;
         let xa2 = shift;
@@ -215,10 +208,9 @@ proptest! {
     fn prefiltered_overlap_is_the_same((ta, tb, dir, depth_frac, _x, _y) in arb_pose(), gap_frac in -1.0..1.0f64) {
         let a = oval(4e-3);
         let b = oval(1e-3);
-        let d = Vec2::from_angle(dir);
-        let gap = a.support(dir - ta) + b.support(dir + std::f64::consts::PI - tb);
         // from deep overlap to a gap of a quarter of B's length, off the centre line too
-        let xb = d * (gap - depth_frac * 0.5e-3 * gap_frac.signum()) + d.perp() * (gap_frac * 0.4e-3);
+        let xb = offset_for_depth(&a, ta, &b, tb, dir, depth_frac * 0.5e-3 * gap_frac.signum())
+            + Vec2::from_angle(dir).perp() * (gap_frac * 0.4e-3);
         let (wa, wb) = (world_arcs(&a, Vec2::ZERO, ta), world_arcs(&b, xb, tb));
         let plain = polyarc_polyarc(&wa, &wb);
         let near = polyarc_polyarc_near(&wa, Vec2::ZERO, a.bounding_radius(), &wb, xb, b.bounding_radius());

@@ -1,5 +1,6 @@
 //! The test protocols on small specimens: pluviation bedding, tilt and trim, consolidation to
 //! σ3, biaxial shearing (servo, force balance, Rigid A vs B, φp), and exact save/resume.
+mod common;
 use arcdem_core::boundary::AxisControl;
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::dynamics::LocalDamping;
@@ -10,6 +11,7 @@ use arcdem_core::protocol::specimen::{self, Rect};
 use arcdem_core::protocol::*;
 use arcdem_core::world::WorldState;
 use arcdem_core::{Vec2, World, WorldParams};
+use common::pluviation_params;
 use std::sync::OnceLock;
 
 /// Two sizes of 1:2 ovals (major axes 4 and 3 mm), steel: big enough for a large time step.
@@ -25,21 +27,9 @@ fn pack() -> &'static World {
     PACK.get_or_init(|| {
         let m = mix();
         let params = PluviationParams {
-            count: 500,
-            container_width: WIDTH,
-            drop_height: 0.02,
-            curtain_height: 0.02,
-            curtain_solid_fraction: 0.3,
-            orientation_spread: std::f64::consts::PI,
-            friction: 30f64.to_radians().tan(),
-            wall_friction: 10f64.to_radians().tan(),
-            rain_damping: 0.0,
-            settle_damping: 0.7,
-            settle_kinetic_ratio: 1e-6,
-            settle_unbalanced_ratio: 1e-3,
             max_time: 3.0,
-            check_every: 100,
             seed: 7,
+            ..pluviation_params(500, WIDTH)
         };
         let law = LawSpec::default().scaled(0.01, Some(0.3));
         let (mut pl, mut w) =

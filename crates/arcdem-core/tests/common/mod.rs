@@ -1,8 +1,57 @@
 #![allow(dead_code)]
-//! Test helpers: polygon clipping oracle and world builders.
+//! Test helpers: polygon clipping oracle, shapes, and the parameter sets several tests (and the
+//! `pluviate` example, which includes this file) share.
+use arcdem_core::dynamics::LocalDamping;
 use arcdem_core::math::Vec2;
 use arcdem_core::narrow_phase::WorldArc;
-use arcdem_core::shape::Polyarc;
+use arcdem_core::protocol::PluviationParams;
+use arcdem_core::shape::{EndArc, Oval, Polyarc};
+use arcdem_core::WorldParams;
+
+/// A 1:2 area-preserving oval of major semi-axis `a` (m).
+pub fn oval(a: f64) -> Polyarc {
+    Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+        .unwrap()
+        .polyarc()
+        .unwrap()
+}
+
+/// A frictional pack settling under gravity: g = 9.81 m/s², Δt = 0.2 µs, μ = tan 30°, local
+/// damping 0.7 on the particles in contact.
+pub fn settling_params() -> WorldParams {
+    WorldParams {
+        gravity: Vec2::new(0.0, -9.81),
+        dt: 2e-7,
+        friction: 0.5774,
+        local_damping: 0.7,
+        damping_mode: LocalDamping::Contacting,
+        ..Default::default()
+    }
+}
+
+/// Pluviation of `count` grains into a container `container_width` (m) wide: 20 mm drop and
+/// curtain, curtain solid fraction 0.3, random orientations, μ = tan 30°, wall μ = tan 10°,
+/// settled under local damping 0.7 to a kinetic ratio 1e-6 and unbalanced ratio 1e-3 (checked
+/// every 100 steps). The caller sets `max_time` and `seed`.
+pub fn pluviation_params(count: usize, container_width: f64) -> PluviationParams {
+    PluviationParams {
+        count,
+        container_width,
+        drop_height: 0.02,
+        curtain_height: 0.02,
+        curtain_solid_fraction: 0.3,
+        orientation_spread: std::f64::consts::PI,
+        friction: 30f64.to_radians().tan(),
+        wall_friction: 10f64.to_radians().tan(),
+        rain_damping: 0.0,
+        settle_damping: 0.7,
+        settle_kinetic_ratio: 1e-6,
+        settle_unbalanced_ratio: 1e-3,
+        max_time: 5.0,
+        check_every: 100,
+        seed: 1,
+    }
+}
 
 /// Shoelace area and centroid of a simple polygon (CCW).
 pub fn polygon_area_centroid(p: &[Vec2]) -> (f64, Vec2) {
