@@ -184,7 +184,8 @@ fn non_finite_state_stops_naming_particle_quantity_and_step() {
         Vec2::new(10e-3, 5e-3),
         Vec2::new(15e-3, 5e-3),
     ];
-    let inject: [(fn(&mut World), &str); 3] = [
+    type Poke = fn(&mut World);
+    let inject: [(Poke, &str); 3] = [
         (
             |w| w.particles.vel[1] = Vec2::new(0.0, f64::NAN),
             "velocity",
