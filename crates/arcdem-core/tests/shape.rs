@@ -35,11 +35,9 @@ fn oval_closed_forms_match_quadrature_and_polygon() {
         assert!(rel(p.area(), o.area()) < 1e-12);
         assert!(rel(p.polar_moment(), o.polar_moment()) < 1e-12);
         assert!(p.original_centroid().norm() < 1e-12 * a);
-        let poly = p.polygon(200_000);
-        let (pa, pc) = polygon_area_centroid(&poly);
-        assert!(rel(pa, p.area()) < 1e-6, "area {pa} vs {}", p.area());
-        assert!(pc.norm() < 1e-6 * a);
-        assert!(rel(polygon_polar_moment(&poly, pc), p.polar_moment()) < 1e-6);
+        let [ea, ec, ej] = polygon_mismatch(&p.polygon(200_000), &p, Vec2::ZERO);
+        println!("oval {a}×{b}: polygon area {ea:.2e}, centroid {ec:.2e}, J {ej:.2e}");
+        assert!(ea < 2e-9 && ec < 2e-9 && ej < 2e-9, "{ea:e}, {ec:e}, {ej:e}");
         assert!(
             rel(p.bounding_radius(), a) < 1e-12,
             "bounding radius must be a"
@@ -104,6 +102,22 @@ fn outline(arcs: &[Arc], n: usize) -> Vec<Vec2> {
     pts
 }
 
+/// Relative mismatch of a polygon of the outline (centroid expected at `centroid`) with the
+/// polyarc's area, centroid (relative to its bounding radius) and polar moment. An inscribed
+/// polygon misses a segment r²Δφ³/12 per edge: relative errors ~ Δφ²/12 times a shape factor
+/// (how much of the outline is on large, far arcs). Measured at 200 000 vertices: ovals
+/// 3.3–6.6e-10 (area) and 4.9–9.7e-10 (J, the 3 × 1 oval), four arcs 2.2e-10 / 3.9e-10; the
+/// egg at 400 000: 5.7e-11 / 1.0e-10; centroids ≤ 1.1e-11. Callers bound them by 2e-9 (were
+/// 1e-6).
+fn polygon_mismatch(poly: &[Vec2], p: &Polyarc, centroid: Vec2) -> [f64; 3] {
+    let (pa, pc) = polygon_area_centroid(poly);
+    [
+        rel(pa, p.area()),
+        (pc - centroid).norm() / p.bounding_radius(),
+        rel(polygon_polar_moment(poly, pc), p.polar_moment()),
+    ]
+}
+
 #[test]
 fn general_polyarc_mass_properties_match_polygon() {
     let p = Polyarc::new(egg(Vec2::new(3.0, -2.0))).unwrap();
@@ -112,10 +126,9 @@ fn general_polyarc_mass_properties_match_polygon() {
         "centroid must be found, not assumed"
     );
     let poly = p.polygon(400_000);
-    let (pa, pc) = polygon_area_centroid(&poly);
-    assert!(rel(pa, p.area()) < 1e-6, "{pa} vs {}", p.area());
-    assert!(pc.norm() < 1e-6);
-    assert!(rel(polygon_polar_moment(&poly, pc), p.polar_moment()) < 1e-6);
+    let [ea, ec, ej] = polygon_mismatch(&poly, &p, Vec2::ZERO);
+    println!("egg: polygon area {ea:.2e}, centroid {ec:.2e}, J {ej:.2e}");
+    assert!(ea < 2e-9 && ec < 2e-9 && ej < 2e-9, "{ea:e}, {ec:e}, {ej:e}");
     let rb = poly.iter().map(|q| q.norm()).fold(0.0, f64::max);
     assert!(rel(p.bounding_radius(), rb) < 1e-9);
     // a shifted oval: centroid found, properties unchanged
@@ -170,10 +183,7 @@ fn three_arc_polyarcs_close_only_as_discs() {
 
 /// Four arcs are the fewest that make a non-circular G1 polyarc. One without any symmetry
 /// (four different radii, off-origin): area, centroid and polar moment against a polygon of
-/// 200 000 vertices on the outline as given. The inscribed polygon misses, per edge of angle
-/// Δφ on an arc of radius r, a segment r²Δφ³/12: a relative error ~ Δφ²/12 ≈ 8e-11 at
-/// Δφ = 2π/(2·10⁵), times the ratio of Σ r_k² s_k to 2A (~3 here; J weighs the far, flat arcs
-/// more). Measured: area 2.2e-10, centroid 1.1e-11, J 4.0e-10; the bound is 1e-9.
+/// 200 000 vertices on the outline as given (see [`polygon_mismatch`] for the bound).
 #[test]
 fn asymmetric_four_arc_polyarc_matches_polygon() {
     let arcs = g1_chain(&[-0.4, 1.3, 2.9, 4.1], &[1.0, 2.5], Vec2::new(0.8, -1.7));
@@ -184,19 +194,10 @@ fn asymmetric_four_arc_polyarc_matches_polygon() {
         }
     }
     let poly = outline(&arcs, 200_000);
-    let (pa, pc) = polygon_area_centroid(&poly);
-    let pj = polygon_polar_moment(&poly, pc);
     let p = Polyarc::new(arcs).unwrap();
-    let size = p.bounding_radius();
-    let (ea, ec, ej) = (
-        rel(pa, p.area()),
-        (pc - p.original_centroid()).norm() / size,
-        rel(pj, p.polar_moment()),
-    );
-    println!("four-arc: area {ea:.2e}, centroid {ec:.2e}, J {ej:.2e} (relative)");
-    assert!(ea < 1e-9, "area {pa} vs {}", p.area());
-    assert!(ec < 1e-9, "centroid {pc:?} vs {:?}", p.original_centroid());
-    assert!(ej < 1e-9, "J {pj} vs {}", p.polar_moment());
+    let [ea, ec, ej] = polygon_mismatch(&poly, &p, p.original_centroid());
+    println!("four-arc: polygon area {ea:.2e}, centroid {ec:.2e}, J {ej:.2e}");
+    assert!(ea < 2e-9 && ec < 2e-9 && ej < 2e-9, "{ea:e}, {ec:e}, {ej:e}");
     assert!(
         p.original_centroid().norm() > 0.5,
         "the centroid must be found, not assumed"
