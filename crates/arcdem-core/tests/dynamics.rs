@@ -67,13 +67,35 @@ fn free_oblique_collision_conserves_momentum_and_angular_momentum() {
     );
 }
 
+/// Steps `w` `steps` times; returns the relative change of its kinetic energy and the number of
+/// steps with a contact.
+fn collide(w: &mut World, steps: usize) -> (f64, usize) {
+    let e0 = w.kinetic_energy();
+    let mut in_contact = 0;
+    for _ in 0..steps {
+        w.step().unwrap();
+        in_contact += (w.active_contacts() > 0) as usize;
+    }
+    assert_eq!(w.active_contacts(), 0, "they must have separated");
+    assert!(in_contact > 100, "they must have collided");
+    (w.kinetic_energy() / e0 - 1.0, in_contact)
+}
+
+/// Without damping or friction the area law stores and gives back the collision's energy;
+/// what the integrator loses is the error of central differences. They conserve not the energy
+/// but a modified one, E (1 + O((ωΔt)²)), and leave an error O((ωΔt)²) after separation,
+/// ω = π/T_c the contact's effective frequency (T_c its duration, here counted in steps:
+/// ωΔt = π/n_c). Measured coefficients of (ωΔt)² over Δt = 0.5–4 × 10⁻⁷ s (n_c = 75–1450):
+/// head-on at most 1/540 (1.0e-7 at Δt = 10⁻⁷, n_c = 300), oblique and spinning at most 1/42
+/// (−1.8e-6 at n_c = 363), shrinking as Δt → 0 (the frictionless oval contact is conservative).
+/// The bounds are (ωΔt)²/250 and (ωΔt)²/20: 4.4e-7 and 3.7e-6 at Δt = 10⁻⁷.
 #[test]
 fn elastic_collisions_conserve_energy_without_damping() {
-    // head-on, symmetric: the area law is then exactly conservative
     let params = WorldParams {
         dt: 1e-7,
         ..Default::default()
     };
+    // head-on, symmetric
     let mut w = World::new(
         vec![oval(2e-3)],
         area_law(0.0).build().unwrap(),
@@ -83,16 +105,13 @@ fn elastic_collisions_conserve_energy_without_damping() {
     let b = w.add_particle(0, Vec2::new(4.5e-3, 0.0), 0.0, RHO);
     w.particles.vel[a] = Vec2::new(0.5, 0.0);
     w.particles.vel[b] = Vec2::new(-0.5, 0.0);
-    let e0 = w.kinetic_energy();
-    for _ in 0..20_000 {
-        w.step().unwrap();
-    }
-    assert_eq!(w.active_contacts(), 0, "they must have separated");
-    let e1 = w.kinetic_energy();
-    assert!((e1 / e0 - 1.0).abs() < 1e-6, "KE ratio {}", e1 / e0);
+    let (de, n) = collide(&mut w, 20_000);
+    let bound = (std::f64::consts::PI / n as f64).powi(2) / 250.0;
+    println!("head-on: ΔE/E = {de:.3e} over {n} contact steps, bound {bound:.2e}");
+    assert!(de.abs() < bound, "head-on ΔE/E = {de:e}, bound {bound:e}");
     assert!(w.particles.vel[a].x < 0.0, "A must bounce back");
 
-    // oblique and spinning, frictionless: the energy drift stays bounded
+    // oblique and spinning, frictionless
     let mut w = World::new(
         vec![oval(2e-3), oval(1e-3)],
         area_law(0.0).build().unwrap(),
@@ -103,13 +122,10 @@ fn elastic_collisions_conserve_energy_without_damping() {
     w.particles.vel[a] = Vec2::new(0.4, 0.0);
     w.particles.vel[b] = Vec2::new(-0.4, 0.0);
     w.particles.omega[b] = 50.0;
-    let e0 = w.kinetic_energy();
-    for _ in 0..40_000 {
-        w.step().unwrap();
-    }
-    assert_eq!(w.active_contacts(), 0);
-    let e1 = w.kinetic_energy();
-    assert!((e1 / e0 - 1.0).abs() < 2e-3, "oblique KE ratio {}", e1 / e0);
+    let (de, n) = collide(&mut w, 40_000);
+    let bound = (std::f64::consts::PI / n as f64).powi(2) / 20.0;
+    println!("oblique: ΔE/E = {de:.3e} over {n} contact steps, bound {bound:.2e}");
+    assert!(de.abs() < bound, "oblique ΔE/E = {de:e}, bound {bound:e}");
 }
 
 #[test]
@@ -119,6 +135,7 @@ fn normal_impact_restitution_matches_dashpot_closed_form() {
     let m = RHO * d.area();
     let mstar = m / 2.0;
     let omega0 = (k / mstar).sqrt();
+    let omega_dt = 0.005;
     for &zeta in &[0.05, 0.2] {
         let gamma = 2.0 * zeta * omega0;
         let law = LawSpec::Linear(LinearSpringDashpot {
@@ -128,7 +145,7 @@ fn normal_impact_restitution_matches_dashpot_closed_form() {
             tangential_damping: 0.0,
         });
         let params = WorldParams {
-            dt: 0.005 / omega0,
+            dt: omega_dt / omega0,
             ..Default::default()
         };
         let mut w = World::new(vec![d.clone()], law.build().unwrap(), params);
@@ -148,8 +165,16 @@ fn normal_impact_restitution_matches_dashpot_closed_form() {
         let phase = std::f64::consts::PI - (2.0 * zeta * sq / (1.0 - 2.0 * zeta * zeta)).atan();
         let tstar = phase / wd;
         let closed = (-zeta * omega0 * tstar).exp() * (phase.cos() - zeta / sq * phase.sin()).abs();
+        // the dashpot acts on the velocity of the last half step, a lag of Δt/2: a first-order
+        // error O(ζω0Δt) in e. Measured e/closed − 1 = −0.50 ζω0Δt (ζ = 0.05) and −0.68 ζω0Δt
+        // (ζ = 0.2) at ω0Δt = 0.005; the bound is 1.5 ζω0Δt.
+        let err = e / closed - 1.0;
+        println!(
+            "ζ = {zeta}: e/closed − 1 = {err:.3e} = {:.3} ζω0Δt",
+            err / (zeta * omega_dt)
+        );
         assert!(
-            (e / closed - 1.0).abs() < 2e-3,
+            err.abs() < 1.5 * zeta * omega_dt,
             "ζ = {zeta}: e = {e}, closed form {closed}"
         );
         // the classic formula (contact ending at δ = 0) is the lower bound
@@ -204,22 +229,31 @@ fn incline_run(incline_deg: f64) -> (f64, f64, f64) {
 
 #[test]
 fn oval_slides_on_incline_exactly_above_wall_friction_angle() {
+    // sticking, only the contact springs' elastic creep moves it: measured |v| = 0.8e-6 and
+    // 1.3e-6 m/s, ω = 1.3e-3 rad/s; bounds 3e-6 m/s and 3e-3 rad/s (were 1e-4 and 0.1)
     let (v1, v2, spin) = incline_run(9.5);
+    println!("stick: v = {v1:.2e}, {v2:.2e} m/s, ω = {spin:.2e} rad/s");
     assert!(
-        v1.abs() < 1e-4 && v2.abs() < 1e-4 && spin.abs() < 0.1,
+        v1.abs() < 3e-6 && v2.abs() < 3e-6 && spin.abs() < 3e-3,
         "at 9.5° the oval must stick, v = {v1}, {v2}, ω = {spin}"
     );
     let (v1, v2, spin) = incline_run(10.5);
     let th = 10.5f64.to_radians();
     let acc = 9.81 * (th.sin() - 10f64.to_radians().tan() * th.cos());
     let measured = (v2 - v1) / 0.1;
+    // rigid sliding is exact; what is left is the rocking on the contact springs, measured
+    // −2.25e-4 (the bound was 2e-2)
+    println!(
+        "slide: a/closed − 1 = {:.2e}, ω = {spin:.2e}",
+        measured / acc - 1.0
+    );
     assert!(
-        (measured / acc - 1.0).abs() < 0.02,
+        (measured / acc - 1.0).abs() < 5e-4,
         "sliding acceleration {measured}, closed form g(sin θ − μ cos θ) = {acc}"
     );
     assert!(
         spin.abs() < 1.0,
-        "a sliding oval does not roll (small rocking only), ω = {spin}"
+        "a sliding oval does not roll (small rocking only, measured 0.42 rad/s), ω = {spin}"
     );
 }
 

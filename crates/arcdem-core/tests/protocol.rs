@@ -274,21 +274,30 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
     for boundary in [Boundary::RigidA, Boundary::RigidB] {
         let (w, b) = shear(boundary, 0.03);
         assert!(b.records.len() >= 15);
-        // the servo holds σ3: on average within 2.5 %, every record within 15 % (this specimen
-        // has 150 particles, 5–7 contacts per lateral wall: one contact is ~15 % of its force)
+        // the servo holds σ3. It sets the lateral walls' speed every step from the force error
+        // (gain α/(K_c Δt), with a learned feed-forward that removes the lag of a wall that has
+        // to keep moving), so a record is off only by what the wall force changes within the
+        // servo's response of ~1/α steps. Contacts do not step that force: they are made and
+        // lost at zero overlap and load continuously (F_n ∝ A), so the old reasoning, one of the
+        // 5–7 contacts per lateral wall being ~15 % of its force, does not apply at I = 1e-3.
+        // Measured (150 particles): mean 0.16 % / 0.14 %, worst 0.55 % / 0.30 % (Rigid A / B;
+        // the README's 676-particle default run: 0.52 % at every record). Bounds: 0.4 %, 1.2 %.
         let errs: Vec<f64> = b.records[2..]
             .iter()
             .map(|r| (r.sigma3 - 1e5).abs() / 1e5)
             .collect();
         let mean = errs.iter().sum::<f64>() / errs.len() as f64;
         let worst = errs.iter().copied().fold(0.0, f64::max);
+        println!("{boundary:?}: σ3 error mean {mean:.2e}, worst {worst:.2e}");
         assert!(
-            mean < 0.025 && worst < 0.15,
+            mean < 0.004 && worst < 0.012,
             "{boundary:?}: σ3 error mean {mean}, worst {worst}"
         );
         // quasi-static: on average over the records the walls' forces on the particles cancel
         // (vertically: platen normals and lateral friction; horizontally: lateral normals and
-        // platen friction), to 2 % of the axial force (the absolute-velocity damping artefact was 6.5 %)
+        // platen friction), to 1.5 % of the axial force (the absolute-velocity damping artefact
+        // was 6.5 %; measured now: 0.60 % / 0.72 % vertically, 0.003 % / 0.19 % horizontally,
+        // Rigid A / B: the mean inertial and damping forces of the specimen)
         let rec = &b.records[1..];
         let (mut fx, mut fy, mut scale) = (0.0, 0.0, 0.0);
         for r in rec {
@@ -298,8 +307,13 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             fx += (sl - sr) * r.height - tb + tt;
             scale += r.sigma1 * r.width;
         }
+        println!(
+            "{boundary:?}: mean net wall force ({:.2e}, {:.2e}) × the axial",
+            fx / scale,
+            fy / scale
+        );
         assert!(
-            fx.abs() < 0.02 * scale && fy.abs() < 0.02 * scale,
+            fx.abs() < 0.015 * scale && fy.abs() < 0.015 * scale,
             "{boundary:?}: mean net wall force ({fx}, {fy}) vs {scale}"
         );
         // loading: the bottom platen moved up at v, the top stayed
@@ -314,13 +328,17 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
                 assert!((w.walls[LEFT].velocity.y - b.platen_speed).abs() < 1e-12);
                 assert!((w.walls[RIGHT].velocity.y - b.platen_speed).abs() < 1e-12);
             }
-            // Rigid B: the laterals are free vertically: on average no vertical force on them
+            // Rigid B: the laterals are free vertically: on average no vertical force on them. The
+            // tangential servo drives F_t to 0 every step and learns the wall's mean speed, so
+            // only its lag is left: measured 1.3e-5 (left), 1.6e-4 (right) of the normal force;
+            // the bound is 4e-4 (was 2e-2)
             Boundary::RigidB => {
                 for (k, side) in [(2, "left"), (3, "right")] {
                     let shear: f64 = rec.iter().map(|r| r.wall_shear[k]).sum::<f64>();
                     let normal: f64 = rec.iter().map(|r| r.wall_stress[k] * r.height).sum::<f64>();
+                    println!("{side}: mean shear / normal {:.2e}", shear / normal);
                     assert!(
-                        shear.abs() < 0.02 * normal,
+                        shear.abs() < 4e-4 * normal,
                         "{side}: mean shear {shear} vs normal {normal}"
                     );
                 }
@@ -337,8 +355,18 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             early.iter().any(|&e| e > 0.0),
             "{boundary:?}: no contraction at the start: εv = {early:?}"
         );
+        // the peak: measured R = 4.62 / 4.81 (φp = 40.1° / 41.0°, Rigid A / B), the README's
+        // 656–676-particle runs under the same damping 40.0–44.4°. The peak of a small specimen
+        // is one stick-slip event: ±1.5° between runs at 658 particles, so about ±3° at 150
+        // (scatter ∝ 1/√N). The band φp = 34°–47° (R = 3.5–6.4) is twice that around the
+        // measured peaks: a change that costs (or adds) 6° of peak strength falls out of it.
         let (_, r) = b.peak().unwrap();
-        assert!(r > 1.5, "{boundary:?}: peak ratio {r}");
+        println!(
+            "{boundary:?}: peak ratio {r:.3}, φp = {:.2}°, smoothed {:?}",
+            b.peak_friction_angle().unwrap().to_degrees(),
+            b.smoothed_peak(0.01)
+        );
+        assert!(r > 3.5 && r < 6.4, "{boundary:?}: peak ratio {r}");
         let phi = b.peak_friction_angle().unwrap();
         assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-12);
         // the smoothed peak: a window of 0 is the raw peak; a running mean never exceeds it and
@@ -346,7 +374,7 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
         assert_eq!(b.smoothed_peak(0.0), b.peak());
         let (ks, rs) = b.smoothed_peak(0.01).unwrap();
         assert!(
-            rs <= r && rs > 1.5,
+            rs <= r && rs > 3.5,
             "{boundary:?}: smoothed peak {rs} vs {r}"
         );
         let e = b.records[ks].axial_strain;
