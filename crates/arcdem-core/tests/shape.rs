@@ -37,7 +37,10 @@ fn oval_closed_forms_match_quadrature_and_polygon() {
         assert!(p.original_centroid().norm() < 1e-12 * a);
         let [ea, ec, ej] = polygon_mismatch(&p.polygon(200_000), &p, Vec2::ZERO);
         println!("oval {a}×{b}: polygon area {ea:.2e}, centroid {ec:.2e}, J {ej:.2e}");
-        assert!(ea < 2e-9 && ec < 2e-9 && ej < 2e-9, "{ea:e}, {ec:e}, {ej:e}");
+        assert!(
+            ea < 2e-9 && ec < 2e-9 && ej < 2e-9,
+            "{ea:e}, {ec:e}, {ej:e}"
+        );
         assert!(
             rel(p.bounding_radius(), a) < 1e-12,
             "bounding radius must be a"
@@ -128,7 +131,10 @@ fn general_polyarc_mass_properties_match_polygon() {
     let poly = p.polygon(400_000);
     let [ea, ec, ej] = polygon_mismatch(&poly, &p, Vec2::ZERO);
     println!("egg: polygon area {ea:.2e}, centroid {ec:.2e}, J {ej:.2e}");
-    assert!(ea < 2e-9 && ec < 2e-9 && ej < 2e-9, "{ea:e}, {ec:e}, {ej:e}");
+    assert!(
+        ea < 2e-9 && ec < 2e-9 && ej < 2e-9,
+        "{ea:e}, {ec:e}, {ej:e}"
+    );
     let rb = poly.iter().map(|q| q.norm()).fold(0.0, f64::max);
     assert!(rel(p.bounding_radius(), rb) < 1e-9);
     // a shifted oval: centroid found, properties unchanged
@@ -197,7 +203,10 @@ fn asymmetric_four_arc_polyarc_matches_polygon() {
     let p = Polyarc::new(arcs).unwrap();
     let [ea, ec, ej] = polygon_mismatch(&poly, &p, p.original_centroid());
     println!("four-arc: polygon area {ea:.2e}, centroid {ec:.2e}, J {ej:.2e}");
-    assert!(ea < 2e-9 && ec < 2e-9 && ej < 2e-9, "{ea:e}, {ec:e}, {ej:e}");
+    assert!(
+        ea < 2e-9 && ec < 2e-9 && ej < 2e-9,
+        "{ea:e}, {ec:e}, {ej:e}"
+    );
     assert!(
         p.original_centroid().norm() > 0.5,
         "the centroid must be found, not assumed"
