@@ -84,3 +84,25 @@ fn non_finite_state_stops_with_step_and_particle() {
     let e = w.step().unwrap_err().to_string();
     assert!(e.contains("step 1") && e.contains("particle 17"), "{e}");
 }
+
+/// The golden state: the hash of `falling_pack` after 20 000 steps (280 ovals falling onto a
+/// floor between two walls, with contacts, friction springs and neighbour-list rebuilds),
+/// taken on 86e6d96 before the World was split into modules. A change here means the physics
+/// (or the order of a floating-point sum) changed: update the number only in a commit that
+/// says why.
+#[test]
+fn golden_state_hash_after_20000_steps() {
+    let mut w = falling_pack();
+    let mut touched = 0;
+    for _ in 0..20_000 {
+        w.step().unwrap();
+        touched += w.active_contacts();
+    }
+    assert!(
+        touched > 5_000,
+        "the run must exercise contacts ({touched})"
+    );
+    assert_eq!(w.state_hash(), GOLDEN_HASH, "got {:#018x}", w.state_hash());
+}
+
+const GOLDEN_HASH: u64 = 0xf8b2_bab4_b1f7_e757;

@@ -1,7 +1,7 @@
 //! Polyarc–polyarc contact geometry (docs/theory.md §1.4), exact for overlaps that span arc
 //! junctions and for more than two outline crossings.
 
-use super::region::{support, OutlinePoint, Region, WorldArc};
+use super::region::{sort_along_outline, support, OutlinePoint, Region, WorldArc};
 use super::ContactGeometry;
 use crate::math::Vec2;
 use arrayvec::ArrayVec;
@@ -147,25 +147,8 @@ fn overlap(a: &[WorldArc], b: &[WorldArc], mask_a: u64, mask_b: u64) -> Option<C
     if n < 2 {
         return None;
     }
-    // Sort along A (arc index, then parameter) and drop duplicates found at arc junctions.
-    let key = |c: &Crossing| (c.a.arc, c.a.t);
-    cr[..n].sort_by(|x, y| {
-        key(x)
-            .partial_cmp(&key(y))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
     let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
-    let mut m = 0;
-    for i in 0..n {
-        let dup = m > 0 && (cr[i].a.p - cr[m - 1].a.p).norm() <= 1e-12 * scale;
-        if !dup {
-            cr[m] = cr[i];
-            m += 1;
-        }
-    }
-    if m > 1 && (cr[0].a.p - cr[m - 1].a.p).norm() <= 1e-12 * scale {
-        m -= 1;
-    }
+    let m = sort_along_outline(&mut cr[..n], |c| &c.a, scale);
     if m < 2 || m % 2 == 1 {
         return None;
     }

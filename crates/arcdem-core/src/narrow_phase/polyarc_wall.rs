@@ -1,7 +1,7 @@
 //! Polyarc–wall contact geometry (docs/theory.md §1.5): the part of the particle beyond the wall
 //! line, exact across arc junctions.
 
-use super::region::{OutlinePoint, Region, WorldArc};
+use super::region::{sort_along_outline, OutlinePoint, Region, WorldArc};
 use super::ContactGeometry;
 use crate::math::Vec2;
 
@@ -51,23 +51,8 @@ pub fn polyarc_wall(a: &[WorldArc], w0: Vec2, nw: Vec2) -> Option<ContactGeometr
     if n < 2 {
         return None;
     }
-    let key = |x: &(OutlinePoint, bool)| (x.0.arc, x.0.t);
-    pts[..n].sort_by(|x, y| {
-        key(x)
-            .partial_cmp(&key(y))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
     let scale = a.iter().map(|w| w.r).fold(0.0, f64::max);
-    let mut m = 0;
-    for i in 0..n {
-        if m == 0 || (pts[i].0.p - pts[m - 1].0.p).norm() > 1e-12 * scale {
-            pts[m] = pts[i];
-            m += 1;
-        }
-    }
-    if m > 1 && (pts[0].0.p - pts[m - 1].0.p).norm() <= 1e-12 * scale {
-        m -= 1;
-    }
+    let m = sort_along_outline(&mut pts[..n], |x| &x.0, scale);
     if m != 2 || pts[0].1 == pts[1].1 {
         return None;
     }

@@ -183,6 +183,36 @@ pub(crate) struct OutlinePoint {
     pub p: Vec2,
 }
 
+/// Sort outline crossings along body A (arc index, then parameter) and drop the duplicates
+/// that a crossing at an arc junction leaves (found once on each arc): a point within
+/// 10⁻¹² × `scale` of the one kept before it, and a last point equal to the first (the outline
+/// closes). `on_a` gives each item's point on A. Returns how many items are kept, at the front.
+pub(crate) fn sort_along_outline<T: Copy>(
+    items: &mut [T],
+    on_a: impl Fn(&T) -> &OutlinePoint,
+    scale: f64,
+) -> usize {
+    let key = |x: &T| (on_a(x).arc, on_a(x).t);
+    items.sort_by(|x, y| {
+        key(x)
+            .partial_cmp(&key(y))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let tol = 1e-12 * scale;
+    let mut m = 0;
+    for i in 0..items.len() {
+        let dup = m > 0 && (on_a(&items[i]).p - on_a(&items[m - 1]).p).norm() <= tol;
+        if !dup {
+            items[m] = items[i];
+            m += 1;
+        }
+    }
+    if m > 1 && (on_a(&items[0]).p - on_a(&items[m - 1]).p).norm() <= tol {
+        m -= 1;
+    }
+    m
+}
+
 const MAX_VERTS: usize = 48;
 
 /// Accumulates area and first moment of a region bounded by convex arc pieces and straight
