@@ -137,3 +137,90 @@ fn sniff(text: &str, origin: &str) -> Result<(String, u64)> {
     let version = head.version.as_ref().and_then(|v| v.as_u64()).unwrap_or(0);
     Ok((format, version))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arcdem_core::{Vec2, WorldParams};
+
+    fn tiny() -> (World, ParticleMix, LawSpec) {
+        let mix = ParticleMix::paper();
+        let law = LawSpec::default();
+        let mut w = World::new(
+            mix.shapes().unwrap(),
+            law.build().unwrap(),
+            WorldParams::default(),
+        );
+        w.add_particle(0, Vec2::new(0.01, 0.02), 0.3, mix.density);
+        w.add_particle(2, Vec2::new(0.03, 0.02), -0.1, mix.density);
+        (w, mix, law)
+    }
+
+    fn refusal<T: std::fmt::Debug>(r: Result<T>) -> String {
+        format!("{:#}", r.expect_err("must be refused"))
+    }
+
+    #[test]
+    fn loaders_read_back_exactly_and_refuse_what_they_cannot_read() {
+        let (w, mix, law) = tiny();
+        let text = serde_json::to_string(&SavedWorld::capture("arcdem-pack", &w, &mix, &law, 7u32))
+            .unwrap();
+        let back = SavedWorld::<u32>::parse(&text, "f.json", "arcdem-pack").unwrap();
+        assert_eq!(back.info, 7);
+        assert_eq!(back.world().unwrap().state_hash(), w.state_hash());
+        let cases = [
+            ("{", "f.json: not a JSON file"),
+            (
+                &text.replace("\"version\":1", "\"version\":2"),
+                "file version 2",
+            ),
+            (
+                &text.replace("\"info\":7", "\"info\":\"x\""),
+                "malformed arcdem-pack",
+            ),
+        ];
+        for (bad, needle) in cases {
+            let e = refusal(SavedWorld::<u32>::parse(bad, "f.json", "arcdem-pack"));
+            assert!(e.contains(needle), "{needle}: {e}");
+        }
+        let e = refusal(SavedWorld::<u32>::parse(&text, "f.json", "arcdem-specimen"));
+        assert!(
+            e.contains("expected an arcdem-specimen file, found format \"arcdem-pack\""),
+            "{e}"
+        );
+        // a consistent document whose state is not: one y too many
+        let bad = text.replacen("\"y\":[", "\"y\":[1.0,", 1);
+        let e = refusal(
+            SavedWorld::<u32>::parse(&bad, "f.json", "arcdem-pack").and_then(|s| s.world()),
+        );
+        assert!(
+            e.contains("state: particles.y has 3 entries, particles.x has 2"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_gzipped_file_loads_like_the_plain_one() {
+        use std::io::Write;
+        let (w, mix, law) = tiny();
+        let dir = std::env::temp_dir().join(format!("arcdem-files-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let plain = dir.join("pack.json");
+        SavedWorld::capture("arcdem-pack", &w, &mix, &law, 1u32)
+            .save(&plain)
+            .unwrap();
+        let gz = dir.join("pack.json.gz");
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        enc.write_all(&std::fs::read(&plain).unwrap()).unwrap();
+        std::fs::write(&gz, enc.finish().unwrap()).unwrap();
+        let a = SavedWorld::<u32>::load(&plain, "arcdem-pack").unwrap();
+        let b = SavedWorld::<u32>::load(&gz, "arcdem-pack").unwrap();
+        assert_eq!(a.state, b.state);
+        let e = refusal(SavedWorld::<u32>::load(
+            &dir.join("missing.json"),
+            "arcdem-pack",
+        ));
+        assert!(e.contains("reading") && e.contains("missing.json"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
