@@ -1,302 +1,533 @@
-//! The CLI end to end: the default config parses and runs (shrunk), bad input fails early with
-//! a message naming the key, and the benchmark prints its JSON keys.
-use std::process::Command;
+//! The CLI end to end, through the binary and its files only: the shrunk pipeline's outputs, a
+//! stopped run resumed bit for bit, the refused resumes, `compare`; bad input failing early with
+//! a message naming the key; the presets and the benchmark's JSON.
+//!
+//! The pipeline scenarios share one run of the shrunk pipeline (the [`OnceLock`] fixtures
+//! below): a master pack, a run from it, a run from its specimen stopped before the end, and two
+//! copies of the stopped folder, one resumed as it was and one extended. Each scenario copies
+//! what it changes, so the scenarios can run in any order and in parallel.
+mod common;
 
-fn arcdem() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_arcdem"))
+use common::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The folder of this test process's pipeline runs.
+fn root() -> &'static Path {
+    static ROOT: OnceLock<PathBuf> = OnceLock::new();
+    ROOT.get_or_init(|| scratch("cli"))
 }
 
-/// The shrunk pipeline: a 300-particle master pack in a 25 mm container, a 17 × 17 mm specimen.
-const TINY: [&str; 16] = [
-    "--set",
-    "particles.count=300",
-    "--set",
-    "container.width_mm=25",
-    "--set",
-    "specimen.width_mm=17",
-    "--set",
-    "specimen.height_mm=17",
-    "--set",
-    "specimen.margin_mm=2",
-    "--set",
-    "specimen.void_ratio_tolerance=0.05",
-    "--set",
-    "test.max_axial_strain=0.02",
-    "--set",
-    "run.checkpoint_interval_s=0.5",
-];
-
-/// The command succeeded (its stderr otherwise).
-fn assert_ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+/// `arcdem pack` on the shrunk config.
+fn pack() -> &'static Path {
+    static PACK: OnceLock<PathBuf> = OnceLock::new();
+    PACK.get_or_init(|| {
+        let dir = root().join("pack");
+        run_ok(&tiny(&["pack", "--quiet"]), &dir);
+        dir
+    })
 }
 
-/// The command failed; its stderr (the message that says why).
-fn refused(out: &std::process::Output, what: &str) -> String {
-    assert!(!out.status.success(), "ran, but should be refused: {what}");
-    String::from_utf8_lossy(&out.stderr).into_owned()
+/// The uninterrupted run from the saved pack, what the other runs are measured against.
+struct Full {
+    dir: PathBuf,
+    summary: Value,
+    history: String,
+    steps: u64,
 }
 
-fn run_ok(args: &[&str], dir: &std::path::Path) -> std::process::Output {
-    let out = arcdem().args(args).arg("--out").arg(dir).output().unwrap();
-    assert!(
-        out.status.success(),
-        "arcdem {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-/// `arcdem bench --json` on a workload, its JSON answer.
-fn bench_json(workload: &str, steps: &str, warmup: &str) -> serde_json::Value {
-    let out = arcdem()
-        .args([
-            "bench",
-            "--workload",
-            workload,
-            "--steps",
+fn full() -> &'static Full {
+    static FULL: OnceLock<Full> = OnceLock::new();
+    FULL.get_or_init(|| {
+        let dir = root().join("full");
+        let pack_file = format!("pack.file=\"{}\"", pack().join("pack.json").display());
+        run_ok(&tiny(&["run", "--quiet", "--set", &pack_file]), &dir);
+        let summary = json(dir.join("summary.json"));
+        let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+        let steps = summary["steps"].as_u64().unwrap();
+        Full {
+            dir,
+            summary,
+            history,
             steps,
-            "--warmup",
-            warmup,
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert_ok(&out);
-    serde_json::from_slice(&out.stdout).unwrap()
+        }
+    })
 }
 
-fn json(path: std::path::PathBuf) -> serde_json::Value {
-    serde_json::from_str(
-        &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
-    )
-    .unwrap()
+/// The step the stopped run stops at: in the middle of shearing.
+fn stop_step() -> u64 {
+    full().steps - 3000
+}
+
+/// `specimen.file="…"`: a gzipped copy of the full run's specimen.
+fn specimen_gz() -> &'static str {
+    static GZ: OnceLock<String> = OnceLock::new();
+    GZ.get_or_init(|| {
+        let gz = root().join("specimen.json.gz");
+        let bytes = std::fs::read(full().dir.join("specimen.json")).unwrap();
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        std::io::Write::write_all(&mut enc, &bytes).unwrap();
+        std::fs::write(&gz, enc.finish().unwrap()).unwrap();
+        format!("specimen.file=\"{}\"", gz.display())
+    })
+}
+
+/// The full run's test from the gzipped specimen, stopped at [`stop_step`] with a checkpoint.
+/// Never changed: the scenarios resume copies of it.
+fn stopped() -> &'static Path {
+    static STOPPED: OnceLock<PathBuf> = OnceLock::new();
+    STOPPED.get_or_init(|| {
+        let dir = root().join("stopped");
+        let stop = stop_step().to_string();
+        let args = tiny(&[
+            "run",
+            "--quiet",
+            "--set",
+            specimen_gz(),
+            "--stop-at-step",
+            &stop,
+        ]);
+        let out = arcdem()
+            .args(&args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(3),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        dir
+    })
+}
+
+/// A copy of the stopped folder, resumed without changes.
+fn resumed() -> &'static Path {
+    static RESUMED: OnceLock<PathBuf> = OnceLock::new();
+    RESUMED.get_or_init(|| {
+        let dir = root().join("resumed");
+        copy_files(stopped(), &dir);
+        let out = arcdem()
+            .arg("resume")
+            .arg("--quiet")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert_ok(&out);
+        dir
+    })
+}
+
+/// A copy of the stopped folder, resumed (without --quiet) to test.max_axial_strain = 0.03; its
+/// stderr.
+fn extended() -> &'static (PathBuf, String) {
+    static EXTENDED: OnceLock<(PathBuf, String)> = OnceLock::new();
+    EXTENDED.get_or_init(|| {
+        let dir = root().join("extended");
+        copy_files(stopped(), &dir);
+        let out = arcdem()
+            .args(["resume", "--set", "test.max_axial_strain=0.03"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert_ok(&out);
+        (dir, String::from_utf8_lossy(&out.stderr).into_owned())
+    })
+}
+
+/// Every file of a folder and its bytes.
+fn snapshot(dir: &Path) -> Vec<(std::ffi::OsString, Vec<u8>)> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (e.file_name(), std::fs::read(e.path()).unwrap())
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// `arcdem resume --quiet [--set S]... DIR` on a copy of `folder` (as `name` under the root) is
+/// refused with a message holding every one of `needles`, and leaves the copy as it was, byte for
+/// byte (config.toml included). The copy's config.toml. (Tightened: the refusals on the stopped
+/// run were tried one after the other on one folder, and only config.toml was compared, for the
+/// first by a substring; now each on a fresh copy, and every file of it.)
+fn assert_resume_refused(
+    folder: &Path,
+    name: &str,
+    sets: &[&str],
+    what: &str,
+    needles: &[&str],
+) -> String {
+    let dir = root().join(name);
+    copy_files(folder, &dir);
+    let before = snapshot(&dir);
+    let mut cmd = arcdem();
+    cmd.args(["resume", "--quiet"]);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    let out = cmd.arg(&dir).output().unwrap();
+    let err = refused(&out, what);
+    for n in needles {
+        assert!(err.contains(n), "{what}: no {n:?} in {err}");
+    }
+    assert!(
+        snapshot(&dir) == before,
+        "{what}: a refused resume must leave the folder as it was"
+    );
+    std::fs::read_to_string(dir.join("config.toml")).unwrap()
+}
+
+/// The history.csv columns, in order (the README's list). (Tightened: eight of them were looked
+/// for in the header.)
+const HISTORY_COLUMNS: &str = "step,time_s,axial_strain,volumetric_strain,sigma1_wall_kpa,\
+sigma3_wall_kpa,stress_ratio_wall,void_ratio,coordination_number,inertial_number,\
+unbalanced_force_ratio,width_mm,height_mm,sigma_bottom_kpa,sigma_top_kpa,sigma_left_kpa,\
+sigma_right_kpa,shear_bottom_n_per_m,shear_top_n_per_m,shear_left_n_per_m,shear_right_n_per_m,\
+damping_power_ratio";
+
+#[test]
+fn pack_writes_its_files_and_a_settled_pack() {
+    let dir = pack();
+    for f in ["config.toml", "job.json", "pack.json", "pack_summary.json"] {
+        assert!(dir.join(f).is_file(), "pack: missing {f}");
+    }
+    // tightened: the pictures were only checked to exist
+    for f in ["pack.png", "pack_rose.png"] {
+        assert_png(&dir.join(f));
+    }
+    let p = json(dir.join("pack_summary.json"));
+    // tightened: the keys were not checked
+    assert_keys(
+        &p,
+        &[
+            "particles",
+            "class_counts",
+            "container_width_mm",
+            "free_surface_mm",
+            "void_ratio",
+            "coordination_number",
+            "fabric_direction_deg",
+            "fabric_magnitude",
+            "settled",
+            "simulated_time_s",
+            "time_step_s",
+            "steps",
+            "wall_time_s",
+            "seed",
+        ],
+        "pack_summary.json",
+    );
+    assert_eq!(p["particles"], 300);
+    assert_eq!(p["settled"], true);
+    assert_eq!(p["container_width_mm"], 25.0);
+    // the classes add up to the pack
+    let counts: u64 = p["class_counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .sum();
+    assert_eq!(counts, 300);
+    assert_eq!(json(dir.join("job.json"))["goal"], "pack");
+    assert!(!dir.join("checkpoint.json").exists());
 }
 
 #[test]
-fn pipeline_writes_every_output_and_resumes_exactly() {
-    let root = std::env::temp_dir().join(format!("arcdem-cli-{}", std::process::id()));
-    let pack_dir = root.join("pack");
-    let mut args = vec!["pack", "--quiet"];
-    args.extend(TINY);
-    run_ok(&args, &pack_dir);
+fn run_writes_every_output_with_its_columns_and_keys() {
+    let Full {
+        dir,
+        summary: s,
+        history,
+        ..
+    } = full();
     for f in [
         "config.toml",
-        "pack.json",
-        "pack.png",
-        "pack_rose.png",
-        "pack_summary.json",
-    ] {
-        assert!(pack_dir.join(f).is_file(), "pack: missing {f}");
-    }
-    let p = json(pack_dir.join("pack_summary.json"));
-    assert_eq!(p["particles"], 300);
-    assert_eq!(p["settled"], true);
-    let pack_file = format!("pack.file=\"{}\"", pack_dir.join("pack.json").display());
-    // the whole test from the saved pack, uninterrupted …
-    let full = root.join("full");
-    let mut args = vec!["run", "--quiet", "--set", &pack_file];
-    args.extend(TINY);
-    run_ok(&args, &full);
-    for f in [
-        "config.toml",
+        "job.json",
         "specimen.json",
-        "specimen.png",
-        "specimen_rose.png",
         "specimen_summary.json",
         "history.csv",
         "summary.json",
+    ] {
+        assert!(dir.join(f).is_file(), "run: missing {f}");
+    }
+    for f in [
+        "specimen.png",
+        "specimen_sizes.png",
+        "specimen_rose.png",
         "curves.png",
         "final.png",
     ] {
-        assert!(full.join(f).is_file(), "run: missing {f}");
+        assert_png(&dir.join(f));
     }
     assert!(
-        !full.join("checkpoint.json").exists(),
+        !dir.join("checkpoint.json").exists(),
         "a finished run keeps no checkpoint"
     );
-    let s = json(full.join("summary.json"));
-    for k in [
-        "peak_stress_ratio_wall",
-        "peak_friction_angle_wall_deg",
-        "axial_strain_at_peak_wall",
-        "initial_void_ratio",
-        "particles",
-        "boundary",
-        "tilt_angle_deg",
-        "confining_pressure_kpa",
-        "initial_fabric_direction_deg",
-        "initial_fabric_magnitude",
-        "wall_time_s",
-        "quasi_static",
-    ] {
-        assert!(s.get(k).is_some(), "summary.json lacks {k}");
-    }
-    let r = s["peak_stress_ratio_wall"].as_f64().unwrap();
-    let phi = s["peak_friction_angle_wall_deg"]
-        .as_f64()
-        .unwrap()
-        .to_radians();
-    assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-9);
-    assert_eq!(s["boundary"], "rigid_a");
-    let history = std::fs::read_to_string(full.join("history.csv")).unwrap();
-    let header = history.lines().next().unwrap();
-    for k in [
-        "axial_strain",
-        "volumetric_strain",
-        "sigma1_wall_kpa",
-        "sigma3_wall_kpa",
-        "stress_ratio_wall",
-        "void_ratio",
-        "coordination_number",
-        "inertial_number",
-    ] {
-        assert!(header.split(',').any(|c| c == k), "history.csv lacks {k}");
-    }
-    assert!(history.lines().count() > 15);
-    // … and the same run from a gzipped copy of its specimen, stopped in the middle of
-    // shearing, then resumed
-    let gz = root.join("specimen.json.gz");
-    let bytes = std::fs::read(full.join("specimen.json")).unwrap();
-    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
-    std::io::Write::write_all(&mut enc, &bytes).unwrap();
-    std::fs::write(&gz, enc.finish().unwrap()).unwrap();
-    let spec_file = format!("specimen.file=\"{}\"", gz.display());
-    let steps = s["steps"].as_u64().unwrap();
-    let stop = format!("{}", steps - 3000);
-    let part = root.join("part");
-    let mut args = vec![
-        "run",
-        "--quiet",
-        "--set",
-        &spec_file,
-        "--stop-at-step",
-        &stop,
-    ];
-    args.extend(TINY);
-    let out = arcdem()
-        .args(&args)
-        .arg("--out")
-        .arg(&part)
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    assert_eq!(json(dir.join("job.json"))["goal"], "run");
+    // tightened: the README's keys, exactly (twelve of them were looked for)
+    assert_keys(
+        s,
+        &[
+            "peak_stress_ratio_wall",
+            "peak_friction_angle_wall_deg",
+            "axial_strain_at_peak_wall",
+            "peak_stress_ratio_wall_smoothed",
+            "peak_friction_angle_wall_smoothed_deg",
+            "axial_strain_at_smoothed_peak_wall",
+            "smoothing_window_strain",
+            "mean_damping_power_ratio",
+            "residual_stress_ratio_wall",
+            "max_contraction_volumetric_strain",
+            "final_volumetric_strain",
+            "initial_void_ratio",
+            "final_void_ratio",
+            "particles",
+            "boundary",
+            "tilt_angle_deg",
+            "confining_pressure_kpa",
+            "initial_fabric_direction_deg",
+            "initial_fabric_magnitude",
+            "initial_width_mm",
+            "initial_height_mm",
+            "axial_strain_rate_per_s",
+            "platen_speed_mm_s",
+            "max_inertial_number",
+            "quasi_static",
+            "quasi_static_note",
+            "max_sigma3_servo_error",
+            "max_vertical_wall_imbalance",
+            "mean_vertical_wall_imbalance",
+            "max_axial_strain",
+            "records",
+            "steps",
+            "time_step_s",
+            "wall_time_s",
+            "seed",
+        ],
+        "summary.json",
     );
-    assert!(part.join("checkpoint.json").is_file());
-    let out = arcdem()
-        .arg("resume")
-        .arg("--quiet")
-        .arg(&part)
-        .output()
+    // φ = asin((R − 1)/(R + 1)), for the raw and (tightened: added) the smoothed peak
+    for (ratio, angle) in [
+        ("peak_stress_ratio_wall", "peak_friction_angle_wall_deg"),
+        (
+            "peak_stress_ratio_wall_smoothed",
+            "peak_friction_angle_wall_smoothed_deg",
+        ),
+    ] {
+        let r = s[ratio].as_f64().unwrap();
+        let phi = s[angle].as_f64().unwrap().to_radians();
+        assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-9, "{angle}");
+    }
+    // a running mean never exceeds the largest record
+    assert!(
+        s["peak_stress_ratio_wall_smoothed"].as_f64().unwrap()
+            <= s["peak_stress_ratio_wall"].as_f64().unwrap()
+    );
+    assert_eq!(s["boundary"], "rigid_a");
+    assert_eq!(s["max_axial_strain"], 0.02);
+    assert!(s["quasi_static"].is_boolean());
+    assert_keys(
+        &json(dir.join("specimen_summary.json")),
+        &[
+            "particles",
+            "class_counts",
+            "tilt_angle_deg",
+            "confining_pressure_kpa",
+            "width_mm",
+            "height_mm",
+            "void_ratio",
+            "target_void_ratio",
+            "void_ratio_within_tolerance",
+            "void_ratio_note",
+            "compaction_void_ratio",
+            "compaction_time_s",
+            "coordination_number",
+            "fabric_direction_deg",
+            "fabric_magnitude",
+            "contact_fabric_anisotropy",
+            "contact_fabric_direction_deg",
+            "wall_stress_kpa",
+            "max_wall_stress_error",
+            "unbalanced_force_ratio",
+            "mean_speed_mm_s",
+            "converged",
+            "consolidation_time_s",
+            "time_step_s",
+            "wall_time_s",
+            "seed",
+        ],
+        "specimen_summary.json",
+    );
+    // history.csv: the columns in their order, a row per record (0.1 % of strain to 2 %), each
+    // with a value in every column
+    let mut lines = history.lines();
+    assert_eq!(lines.next().unwrap(), HISTORY_COLUMNS, "history.csv header");
+    let rows: Vec<&str> = lines.collect();
+    // tightened: "more than 15 lines" alone passed with a record missing
+    assert!(rows.len() > 15);
+    assert_eq!(rows.len() as u64, s["records"].as_u64().unwrap());
+    let columns = HISTORY_COLUMNS.split(',').count();
+    for row in &rows {
+        let v: Vec<f64> = row.split(',').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(v.len(), columns, "{row}");
+        assert!(v.iter().all(|x| x.is_finite()), "{row}");
+    }
+    let last: f64 = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
         .unwrap();
-    assert_ok(&out);
+    assert!(last >= 0.02 - 1e-9, "the run ends at ε1 = {last}");
+}
+
+#[test]
+fn a_stopped_run_keeps_a_checkpoint_and_no_summary() {
+    let dir = stopped();
+    assert!(dir.join("checkpoint.json").is_file());
+    assert!(
+        !dir.join("summary.json").exists(),
+        "a stopped run is not finished"
+    );
+}
+
+/// Stopped in the middle of shearing and resumed, the run from a gzipped copy of the specimen is
+/// the uninterrupted run: its history.csv, summary.json (but the wall time) and pictures are the
+/// same to the byte.
+#[test]
+fn resume_after_a_stop_equals_the_uninterrupted_run() {
+    let (full, dir) = (full(), resumed());
     assert_eq!(
-        std::fs::read_to_string(part.join("history.csv")).unwrap(),
-        history,
+        std::fs::read_to_string(dir.join("history.csv")).unwrap(),
+        full.history,
         "the resumed run differs from the uninterrupted one"
     );
-    let s2 = json(part.join("summary.json"));
-    for (k, v) in s.as_object().unwrap() {
+    let s2 = json(dir.join("summary.json"));
+    // tightened: a key the resumed summary had in addition went unseen
+    assert_eq!(keys(&s2), keys(&full.summary));
+    for (k, v) in full.summary.as_object().unwrap() {
         if k != "wall_time_s" {
             assert_eq!(&s2[k], v, "summary.json {k}");
         }
     }
-    // both finished runs in one comparison figure
-    let fig = root.join("compare.png");
-    let out = arcdem()
-        .arg("compare")
-        .arg(&full)
-        .arg(&part)
-        .args(["--label", "uninterrupted", "--label", "resumed", "--out"])
-        .arg(&fig)
-        .output()
-        .unwrap();
-    assert_ok(&out);
-    assert!(std::fs::metadata(&fig).unwrap().len() > 1000);
-    let out = arcdem()
-        .arg("compare")
-        .arg(&full)
-        .arg(&pack_dir)
-        .arg("--out")
-        .arg(&fig)
-        .output()
-        .unwrap();
-    assert!(refused(&out, "a folder without a finished run").contains("summary.json"));
-    // a stopped run extended on resuming: the records before the stop are the uninterrupted
-    // run's, and the test goes on to the new test.max_axial_strain
-    let ext = root.join("ext");
-    let out = arcdem()
-        .args(&args)
-        .arg("--out")
-        .arg(&ext)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(3));
-    let out = arcdem()
-        .args(["resume", "--quiet", "--set", "test.max_axial_strain=0.0001"])
-        .arg(&ext)
-        .output()
-        .unwrap();
-    assert!(refused(&out, "a limit below the current strain").contains("test.max_axial_strain"));
-    let kept = std::fs::read_to_string(ext.join("config.toml")).unwrap();
+    // added: the pictures are drawn from the same state
+    for f in ["curves.png", "final.png"] {
+        assert!(
+            std::fs::read(dir.join(f)).unwrap() == std::fs::read(full.dir.join(f)).unwrap(),
+            "{f} differs from the uninterrupted run's"
+        );
+    }
+    assert!(!dir.join("checkpoint.json").exists());
+}
+
+#[test]
+fn resume_refuses_a_finished_run() {
+    assert_resume_refused(
+        resumed(),
+        "refused-finished",
+        &[],
+        "resuming a finished run",
+        &["nothing to resume"],
+    );
+}
+
+#[test]
+fn resume_refuses_a_limit_below_the_current_strain() {
+    let kept = assert_resume_refused(
+        stopped(),
+        "refused-limit",
+        &["test.max_axial_strain=0.0001"],
+        "a limit below the current strain",
+        &["test.max_axial_strain"],
+    );
     assert!(
         kept.contains("max_axial_strain = 0.02"),
         "a refused change must leave config.toml as it was:\n{kept}"
     );
-    // the loading of a shear under way is the checkpoint's: a new rate is refused, not
-    // written into config.toml and ignored
-    let out = arcdem()
-        .args(["resume", "--quiet", "--set", "test.inertial_number=0.0001"])
-        .arg(&ext)
-        .output()
-        .unwrap();
-    let err = refused(&out, "a new loading rate in a shear under way");
-    assert!(
-        err.contains("test.inertial_number") && err.contains("shearing"),
-        "{err}"
+}
+
+/// The loading of a shear under way is the checkpoint's: a new rate is refused, not written into
+/// config.toml and ignored.
+#[test]
+fn resume_refuses_a_new_loading_rate_in_a_shear_under_way() {
+    assert_resume_refused(
+        stopped(),
+        "refused-rate",
+        &["test.inertial_number=0.0001"],
+        "a new loading rate in a shear under way",
+        &["test.inertial_number", "shearing"],
+    );
+}
+
+/// A run stopped after saving its specimen but before shearing's first checkpoint goes on from
+/// specimen.json, which fixes the grains, the pack and the consolidation.
+#[test]
+fn resume_refuses_a_new_void_ratio_for_a_saved_specimen() {
+    let cut = root().join("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    for f in ["config.toml", "job.json", "specimen.json"] {
+        std::fs::copy(full().dir.join(f), cut.join(f)).unwrap();
+    }
+    let kept = assert_resume_refused(
+        &cut,
+        "refused-void-ratio",
+        &["specimen.target_void_ratio=0.2"],
+        "a new void ratio for a saved specimen",
+        &["specimen.target_void_ratio", "specimen.json"],
     );
     assert_eq!(
-        std::fs::read_to_string(ext.join("config.toml")).unwrap(),
-        kept
+        kept,
+        std::fs::read_to_string(full().dir.join("config.toml")).unwrap()
     );
-    // a specimen consolidated at one σ3 is not sheared under another
-    let mut other = vec!["run", "--quiet", "--set", &spec_file];
-    other.extend(TINY);
+}
+
+/// A specimen consolidated at one σ3 is not sheared under another.
+#[test]
+fn a_saved_specimen_is_not_sheared_under_another_pressure() {
     let out = arcdem()
-        .args(&other)
+        .args(tiny(&["run", "--quiet", "--set", specimen_gz()]))
         .args(["--set", "test.confining_pressure_kpa=100", "--out"])
-        .arg(root.join("other-pressure"))
+        .arg(root().join("other-pressure"))
         .output()
         .unwrap();
     let err = refused(&out, "a specimen sheared under another σ3");
     assert!(err.contains("test.confining_pressure_kpa"), "{err}");
-    let out = arcdem()
-        .args(["resume", "--set", "test.max_axial_strain=0.03"])
-        .arg(&ext)
-        .output()
-        .unwrap();
-    assert_ok(&out);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("the physics is unchanged"));
-    let longer = std::fs::read_to_string(ext.join("history.csv")).unwrap();
-    let before: Vec<&str> = history
+    assert!(!root().join("other-pressure/history.csv").exists());
+}
+
+/// A stopped run extended on resuming: the records before the stop are the uninterrupted run's,
+/// and the test goes on to the new test.max_axial_strain.
+#[test]
+fn resume_extends_a_stopped_run_to_a_new_limit() {
+    let (dir, stderr) = extended();
+    let full = full();
+    assert!(
+        stderr.contains("the physics is unchanged"),
+        "resume --set test.max_axial_strain: {stderr}"
+    );
+    let longer = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    let before: Vec<&str> = full
+        .history
         .lines()
         .filter(|l| {
             l.split(',')
                 .next()
                 .and_then(|x| x.parse::<u64>().ok())
-                .is_some_and(|step| step < steps - 3000)
+                .is_some_and(|step| step < stop_step())
         })
         .collect();
     assert!(before.len() > 5);
-    let rows: Vec<&str> = longer.lines().skip(1).collect();
+    let mut lines = longer.lines();
+    assert_eq!(lines.next().unwrap(), HISTORY_COLUMNS);
+    let rows: Vec<&str> = lines.collect();
     assert_eq!(&rows[..before.len()], &before[..]);
     let last: f64 = rows
         .last()
@@ -307,31 +538,91 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         .parse()
         .unwrap();
     assert!(last >= 0.03 - 1e-9, "extended run ends at ε1 = {last}");
-    assert_eq!(json(ext.join("summary.json"))["max_axial_strain"], 0.03);
-    // compared over the range both reached, the extended run has the shorter run's peaks (its
-    // records to 2 % are the same; the table is read from history.csv, so to its precision), and
-    // a group of two identical runs has sd 0
-    let fig = root.join("cmp.png");
+    let s = json(dir.join("summary.json"));
+    assert_eq!(s["max_axial_strain"], 0.03);
+    assert_eq!(s["records"].as_u64().unwrap(), rows.len() as u64);
+    assert!(!dir.join("checkpoint.json").exists());
+}
+
+/// Both finished runs in one figure and a table; a folder without a finished run is refused.
+#[test]
+fn compare_draws_the_runs_and_refuses_a_folder_without_a_run() {
+    let fig = root().join("compare.png");
     let out = arcdem()
         .arg("compare")
-        .arg(&full)
-        .arg(&ext)
-        .arg(&part)
+        .arg(&full().dir)
+        .arg(resumed())
+        .args(["--label", "uninterrupted", "--label", "resumed", "--out"])
+        .arg(&fig)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    // tightened: the figure was checked to exceed 1000 bytes, and the table not at all
+    assert_png(&fig);
+    // the table: a row per run with its label; the two runs are the same, so are their numbers
+    let (head, rows) = read_csv(&root().join("compare.csv"));
+    assert_eq!(rows.len(), 2);
+    assert_eq!((&rows[0][0], &rows[1][0]), ("uninterrupted", "resumed"));
+    let label = |h: &str| ["label", "run_dir"].contains(&h);
+    for (k, h) in head.iter().enumerate() {
+        if !label(h) {
+            assert_eq!(&rows[0][k], &rows[1][k], "compare.csv {h}");
+        }
+    }
+    let bad = root().join("compare-refused.png");
+    let out = arcdem()
+        .arg("compare")
+        .arg(&full().dir)
+        .arg(pack())
+        .arg("--out")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(refused(&out, "a folder without a finished run").contains("summary.json"));
+    assert!(!bad.exists(), "a refused compare drew a figure");
+}
+
+/// Compared over the range both reached, the extended run has the shorter run's peaks (its
+/// records to 2 % are the same; the table is read from history.csv, so to its precision), and a
+/// group of two identical runs has sd 0.
+#[test]
+fn compare_over_the_common_range_and_by_group() {
+    let s = &full().summary;
+    let fig = root().join("cmp.png");
+    let out = arcdem()
+        .arg("compare")
+        .arg(&full().dir)
+        .arg(&extended().0)
+        .arg(resumed())
         .args(["--group", "a", "--group", "b", "--group", "b", "--out"])
         .arg(&fig)
         .output()
         .unwrap();
     assert_ok(&out);
-    let table = std::fs::read_to_string(root.join("cmp.csv")).unwrap();
-    let mut rd = csv::Reader::from_reader(table.as_bytes());
-    let head = rd.headers().unwrap().clone();
-    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
-    let get = |row: &csv::StringRecord, name: &str| -> f64 {
-        let k = head.iter().position(|h| h == name).expect(name);
-        row[k].parse().unwrap()
-    };
+    assert_png(&fig);
+    let (head, rows) = read_csv(&root().join("cmp.csv"));
+    // added: the README's columns, in order
+    let want: Vec<&str> = vec![
+        "label",
+        "run_dir",
+        "group",
+        "axial_strain_reached",
+        "max_axial_strain",
+        "peak_stress_ratio",
+        "peak_friction_angle_deg",
+        "axial_strain_at_peak",
+        "smoothed_peak_stress_ratio",
+        "smoothed_peak_friction_angle_deg",
+        "axial_strain_at_smoothed_peak",
+        "mean_stress_ratio",
+        "mean_friction_angle_deg",
+        "mean_from_strain",
+    ];
+    assert_eq!(head.iter().collect::<Vec<_>>(), want, "cmp.csv header");
+    let get = |row: &csv::StringRecord, name: &str| field(&head, row, name);
     assert_eq!(rows.len(), 3);
-    for row in &rows {
+    for (row, group) in rows.iter().zip(["a", "b", "b"]) {
+        assert_eq!(&row[2], group);
         assert!((get(row, "max_axial_strain") - 0.02).abs() < 1e-6);
         for (col, key) in [
             ("peak_stress_ratio", "peak_stress_ratio_wall"),
@@ -339,6 +630,10 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
             (
                 "smoothed_peak_stress_ratio",
                 "peak_stress_ratio_wall_smoothed",
+            ),
+            (
+                "smoothed_peak_friction_angle_deg",
+                "peak_friction_angle_wall_smoothed_deg",
             ),
             ("axial_strain_at_peak", "axial_strain_at_peak_wall"),
         ] {
@@ -348,24 +643,44 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
         }
         let r = get(row, "mean_stress_ratio");
         assert!(r > 1.0 && r <= get(row, "peak_stress_ratio"));
+        assert_eq!(get(row, "mean_from_strain"), 0.01);
     }
     assert!(get(&rows[1], "axial_strain_reached") >= 0.03 - 1e-9);
-    let groups = std::fs::read_to_string(root.join("cmp_groups.csv")).unwrap();
-    let mut rd = csv::Reader::from_reader(groups.as_bytes());
-    let head = rd.headers().unwrap().clone();
-    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    for k in [0, 2] {
+        assert!((get(&rows[k], "axial_strain_reached") - 0.02).abs() < 1e-6);
+    }
+    let (head, rows) = read_csv(&root().join("cmp_groups.csv"));
     assert_eq!(rows.len(), 2);
     assert_eq!((&rows[0][0], &rows[0][1], &rows[1][1]), ("a", "1", "2"));
+    assert_eq!(&rows[1][0], "b");
+    let col = |name: String| {
+        head.iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("cmp_groups.csv: no {name}"))
+    };
     for stat in ["peak", "smoothed_peak", "mean"] {
         for part in ["sd", "diff", "diff_se"] {
-            let k = head
-                .iter()
-                .position(|h| h == format!("{stat}_friction_angle_deg_{part}"))
-                .unwrap();
+            let k = col(format!("{stat}_friction_angle_deg_{part}"));
             assert_eq!(&rows[1][k], "0", "{stat} {part}");
         }
+        // added: one run has no sd, and the first group no difference from itself to speak of
+        let k = |part: &str| col(format!("{stat}_friction_angle_deg_{part}"));
+        assert_eq!(&rows[0][k("sd")], "", "{stat} sd of one run");
+        assert_eq!(&rows[0][k("diff")], "0", "{stat} diff of the first group");
+        assert_eq!(
+            &rows[0][k("diff_se")],
+            "",
+            "{stat} diff_se of the first group"
+        );
+        // both groups' means are the runs' common value
+        assert_eq!(&rows[0][k("mean")], &rows[1][k("mean")], "{stat} mean");
     }
-    // a range beyond the shorter run, or a group per folder missing, is refused
+}
+
+/// A range beyond the shorter run, or a group per folder missing, is refused.
+#[test]
+fn compare_refuses_a_range_beyond_a_run_or_too_few_groups() {
+    let fig = root().join("cmp-refused.png");
     for (bad, what, flag) in [
         (
             ["--max-strain", "0.025"],
@@ -376,55 +691,21 @@ fn pipeline_writes_every_output_and_resumes_exactly() {
     ] {
         let out = arcdem()
             .arg("compare")
-            .arg(&full)
-            .arg(&ext)
+            .arg(&full().dir)
+            .arg(&extended().0)
             .args(bad)
             .arg("--out")
             .arg(&fig)
             .output()
             .unwrap();
         assert!(refused(&out, what).contains(flag));
+        assert!(!fig.exists(), "{what}: a refused compare drew a figure");
     }
-    // a run stopped after saving its specimen but before shearing's first checkpoint goes on
-    // from specimen.json, which fixes the grains, the pack and the consolidation
-    let cut = root.join("cut");
-    std::fs::create_dir_all(&cut).unwrap();
-    for f in ["config.toml", "job.json", "specimen.json"] {
-        std::fs::copy(full.join(f), cut.join(f)).unwrap();
-    }
-    let out = arcdem()
-        .args([
-            "resume",
-            "--quiet",
-            "--set",
-            "specimen.target_void_ratio=0.2",
-        ])
-        .arg(&cut)
-        .output()
-        .unwrap();
-    let err = refused(&out, "a new void ratio for a saved specimen");
-    assert!(
-        err.contains("specimen.target_void_ratio") && err.contains("specimen.json"),
-        "{err}"
-    );
-    assert_eq!(
-        std::fs::read(cut.join("config.toml")).unwrap(),
-        std::fs::read(full.join("config.toml")).unwrap()
-    );
-    // a finished folder has nothing to resume
-    let out = arcdem()
-        .arg("resume")
-        .arg("--quiet")
-        .arg(&part)
-        .output()
-        .unwrap();
-    assert!(refused(&out, "resuming a finished run").contains("nothing to resume"));
-    std::fs::remove_dir_all(&root).ok();
 }
 
 #[test]
 fn impossible_requests_fail_before_any_physics() {
-    let dir = std::env::temp_dir().join(format!("arcdem-impossible-{}", std::process::id()));
+    let dir = scratch("impossible");
     for (sets, needle) in [
         (
             vec!["specimen.width_mm=400"],
@@ -475,8 +756,13 @@ fn impossible_requests_fail_before_any_physics() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Each bad value is refused with a message naming the key and saying what is wrong with it
+/// (tightened: the message must also say "unknown key" or "invalid value", and the run folder
+/// must not have been made; before, only the key's name was looked for).
 #[test]
 fn bad_input_names_the_key() {
+    let never = Path::new("/nonexistent/never");
+    let unknown = ["specimen.nonsense=1", "particles.colour=3"];
     for (set, needle) in [
         ("particles.count=0", "particles.count"),
         ("test.max_axial_strain=0.9", "test.max_axial_strain"),
@@ -489,30 +775,36 @@ fn bad_input_names_the_key() {
         ("particles.aspect_ratio=-1", "particles.aspect_ratio"),
         ("contact.law.area_stiffness=-5", "contact.area_stiffness"),
     ] {
+        let why = if unknown.contains(&set) {
+            "unknown key"
+        } else {
+            "invalid value"
+        };
         let out = arcdem()
-            .args([
-                "run",
-                "--quiet",
-                "--out",
-                "/nonexistent/never",
-                "--set",
-                set,
-            ])
+            .args(["run", "--quiet", "--out"])
+            .arg(never)
+            .args(["--set", set])
             .output()
             .unwrap();
         let err = refused(&out, &format!("--set {set}"));
-        assert!(err.contains(needle), "--set {set}: {err}");
+        assert!(
+            err.contains(needle) && err.contains(why),
+            "--set {set}: {err}"
+        );
+        assert!(!never.exists(), "--set {set}: made the run folder");
     }
-    let dir = std::env::temp_dir().join(format!("arcdem-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("bad");
     let cfg = dir.join("bad.toml");
     std::fs::write(&cfg, "version = 1\nseed = 1\nsurprise = true\n").unwrap();
     let out = arcdem()
         .args(["run", "--quiet"])
         .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("run"))
         .output()
         .unwrap();
     assert!(refused(&out, "an unknown key").contains("surprise"));
+    assert!(!dir.join("run").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -522,7 +814,7 @@ fn bad_input_names_the_key() {
 #[test]
 fn saved_specimen_with_another_law_or_other_grains_is_refused() {
     let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/data/oval10k.json.gz");
-    let dir = std::env::temp_dir().join(format!("arcdem-law-{}", std::process::id()));
+    let dir = scratch("law");
     for (set, names) in [
         (
             "contact.law.area_stiffness=1e12",
@@ -542,16 +834,20 @@ fn saved_specimen_with_another_law_or_other_grains_is_refused() {
             err.contains("oval10k.json.gz") && names.iter().all(|n| err.contains(n)),
             "--set {set}: {err}"
         );
+        assert!(!dir.join("history.csv").exists());
     }
     std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
-fn presets_print_and_bench_prints_json() {
-    for preset in ["default", "paper"] {
-        let out = arcdem().args(["config", preset]).output().unwrap();
-        assert!(out.status.success());
-        let v: toml::Value = toml::from_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
+fn presets_print_as_configs() {
+    let preset = |name: &str| -> toml::Value {
+        let out = arcdem().args(["config", name]).output().unwrap();
+        assert_ok(&out);
+        toml::from_str(&String::from_utf8_lossy(&out.stdout)).unwrap()
+    };
+    for name in ["default", "paper"] {
+        let v = preset(name);
         assert_eq!(v["version"].as_integer(), Some(1));
         for (section, key) in [
             ("specimen", "tilt_angle_deg"),
@@ -559,37 +855,65 @@ fn presets_print_and_bench_prints_json() {
             ("test", "confining_pressure_kpa"),
             ("test", "max_axial_strain"),
         ] {
-            assert!(
-                v[section].get(key).is_some(),
-                "{preset}: no {section}.{key}"
-            );
+            assert!(v[section].get(key).is_some(), "{name}: no {section}.{key}");
         }
     }
-    let paper =
-        String::from_utf8_lossy(&arcdem().args(["config", "paper"]).output().unwrap().stdout)
-            .to_string();
-    assert!(paper.contains("count = 30000") && paper.contains("height_mm = 240.0"));
-    let v = bench_json("disc10k", "20", "5");
-    for k in [
-        "workload",
-        "particles",
-        "steps",
-        "threads",
-        "particle_steps_per_second",
-        "contacts_per_particle",
-    ] {
-        assert!(v.get(k).is_some(), "missing {k}");
-    }
-    // the shipped OVAL10K pack: the paper-size specimen, dense
-    let o = bench_json("oval10k", "5", "1");
-    assert_eq!(o["workload"], "oval10k");
-    assert!(o["particles"].as_u64().unwrap() > 10_000);
-    let zo = o["contacts_per_particle"].as_f64().unwrap();
-    assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
+    // was a search for the text "count = 30000" and "height_mm = 240.0" anywhere in the file;
+    // now the keys themselves
+    let paper = preset("paper");
+    assert_eq!(paper["particles"]["count"].as_integer(), Some(30_000));
+    assert_eq!(paper["specimen"]["height_mm"].as_float(), Some(240.0));
+    let out = arcdem().args(["config", "nonsense"]).output().unwrap();
+    assert!(refused(&out, "an unknown preset").contains("nonsense"));
+}
+
+/// `arcdem bench --json` on a workload, its JSON answer, with every key and the steps asked for
+/// (tightened: six of the keys were checked to be there, none of their values).
+fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
+    let out = arcdem()
+        .args(["bench", "--workload", workload, "--json"])
+        .args(["--steps", &steps.to_string()])
+        .args(["--warmup", &warmup.to_string()])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_keys(
+        &v,
+        &[
+            "workload",
+            "particles",
+            "steps",
+            "warmup_steps",
+            "threads",
+            "particle_steps_per_second",
+            "contacts_per_particle",
+            "wall_time_s",
+            "neighbour_rebuilds",
+            "peak_memory_bytes_per_particle",
+        ],
+        workload,
+    );
+    assert_eq!(v["workload"], workload);
+    assert_eq!(v["steps"], steps);
+    assert_eq!(v["warmup_steps"], warmup);
+    assert_eq!(v["threads"], 1);
+    assert!(v["particle_steps_per_second"].as_f64().unwrap() > 0.0);
+    v
+}
+
+#[test]
+fn bench_prints_json() {
+    let v = bench_json("disc10k", 20, 5);
     assert_eq!(v["particles"], 10_000);
     let z = v["contacts_per_particle"].as_f64().unwrap();
     assert!(
         (2.5..3.6).contains(&z),
         "contacts per particle {z} (LAMMPS: 3.27 after warm-up)"
     );
+    // the shipped OVAL10K pack: the paper-size specimen, dense
+    let o = bench_json("oval10k", 5, 1);
+    assert!(o["particles"].as_u64().unwrap() > 10_000);
+    let zo = o["contacts_per_particle"].as_f64().unwrap();
+    assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
 }
