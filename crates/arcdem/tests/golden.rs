@@ -1,0 +1,142 @@
+//! Golden regression: one small fixed-seed biaxial test through the binary, pinned.
+//!
+//! The run is the embedded default config shrunk by `--set` ([`GOLDEN`]): a 500-particle master
+//! pack in a 17 mm container, a 13 × 13 mm specimen of about 240 grains, Rigid A at σ3 = 200 kPa,
+//! sheared to 5 % axial strain, seed 42 (about 30 s of CPU in release). The grains are the
+//! paper's 1:2 ovals in a narrower size range (major axes 1.5, 1.25 and 1 mm instead of 4, 2 and
+//! 1 mm): with the paper's sizes a specimen this small holds only a few dozen of the large grains
+//! that carry the load, and its replicas scatter by an sd of 9.3° in φp (seeds 42, 1–5: 51.28,
+//! 39.35, 47.59, 53.88, 28.73, 40.61°), too much to pin anything.
+//!
+//! Two kinds of pins:
+//!
+//! * **Exact** ([`exact_values_are_unchanged`]): the pack's steps and void ratio, the specimen's
+//!   grains and void ratio, the shear's `steps` and `records`, the raw `peak_stress_ratio_wall`
+//!   to the digits summary.json gives, and a checksum of history.csv (FNV-1a, 64 bit). The
+//!   simulation is deterministic (the same bits for any thread count), so a change of any of
+//!   these means the physics or the output changed. Update them only with the reason stated in
+//!   the commit that does (the test prints the new values). A refactor that promises the same
+//!   outputs must leave them as they are.
+//! * **Within the scatter** ([`smoothed_peak_friction_angle_within_replica_scatter`]): the
+//!   smoothed peak friction angle (`peak_friction_angle_wall_smoothed_deg`) at this seed within
+//!   three replica sds of its value now. A change of the physics that is meant (a better contact
+//!   law, another integrator) changes the exact values but should stay within this; one outside it
+//!   changed the material's strength by more than the noise of another seed.
+//!
+//! The replicas behind the tolerance, measured on 2026-12-15 (branch `tests-cli` at 86e6d96),
+//! [`GOLDEN`] with `--set seed=N`, smoothed φp in degrees (grains in the specimen, e0):
+//!
+//! | seed | 42 | 1 | 2 | 3 | 4 | 5 | 6 | 7 |
+//! |---|---|---|---|---|---|---|---|---|
+//! | φp smoothed | 44.914 | 42.869 | 44.100 | 45.969 | 41.733 | 41.669 | 42.125 | 40.669 |
+//! | grains | 243 | 234 | 246 | 248 | 248 | 236 | 238 | 236 |
+//! | e0 | 0.2029 | 0.2093 | 0.2135 | 0.2119 | 0.2144 | 0.2135 | 0.2114 | 0.2149 |
+//!
+//! mean 43.006°, sample sd 1.824° (8 runs), so the tolerance is 3 sd = 5.5°. Same record in
+//! docs/experiments/golden-run.md. The results are those of x86-64 Linux; another platform's libm
+//! may round a last bit differently and fail the exact pins while passing the scatter one.
+mod common;
+
+use common::*;
+use serde_json::Value;
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+/// The shrunk default config of the golden run (seed 42 is the default's).
+const GOLDEN: [&str; 18] = [
+    "--set",
+    "seed=42",
+    "--set",
+    "particles.count=500",
+    "--set",
+    "particles.major_axes_mm=[1.5, 1.25, 1.0]",
+    "--set",
+    "container.width_mm=17",
+    "--set",
+    "specimen.width_mm=13",
+    "--set",
+    "specimen.height_mm=13",
+    "--set",
+    "specimen.margin_mm=1.5",
+    "--set",
+    "specimen.void_ratio_tolerance=0.05",
+    "--set",
+    "test.max_axial_strain=0.05",
+];
+
+/// The smoothed peak friction angle at seed 42 (degrees), and its tolerance, 3 replica sds.
+const SMOOTHED_PEAK_DEG: f64 = 44.914;
+const SMOOTHED_PEAK_TOLERANCE_DEG: f64 = 5.5;
+
+/// The golden run, once for both tests: its folder.
+fn golden() -> &'static PathBuf {
+    static RUN: OnceLock<PathBuf> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let dir = scratch("golden").join("run");
+        let mut args = vec!["run", "--quiet"];
+        args.extend(GOLDEN);
+        run_ok(&args, &dir);
+        dir
+    })
+}
+
+#[test]
+fn smoothed_peak_friction_angle_within_replica_scatter() {
+    let s = json(golden().join("summary.json"));
+    let phi = s["peak_friction_angle_wall_smoothed_deg"].as_f64().unwrap();
+    assert!(
+        (phi - SMOOTHED_PEAK_DEG).abs() <= SMOOTHED_PEAK_TOLERANCE_DEG,
+        "smoothed φp = {phi:.3}°, outside {SMOOTHED_PEAK_DEG} ± {SMOOTHED_PEAK_TOLERANCE_DEG}° \
+         (3 sds of the seed-to-seed scatter): the physics changed the material's strength"
+    );
+}
+
+#[test]
+fn exact_values_are_unchanged() {
+    let dir = golden();
+    let pack = json(dir.join("pack_summary.json"));
+    let specimen = json(dir.join("specimen_summary.json"));
+    let s = json(dir.join("summary.json"));
+    let history = std::fs::read(dir.join("history.csv")).unwrap();
+    // (what, pinned, now): numbers as summary.json writes them (the shortest digits that read
+    // back as the same double), in the order the run computes them
+    let text = |v: &Value| v.to_string();
+    let checks = [
+        ("pack steps", "36500", text(&pack["steps"])),
+        (
+            "pack void_ratio",
+            "0.2629701043368784",
+            text(&pack["void_ratio"]),
+        ),
+        ("specimen particles", "243", text(&specimen["particles"])),
+        (
+            "specimen void_ratio",
+            "0.20289286379283444",
+            text(&specimen["void_ratio"]),
+        ),
+        ("steps", "113183", text(&s["steps"])),
+        ("records", "51", text(&s["records"])),
+        (
+            "peak_stress_ratio_wall",
+            "5.849977821253928",
+            text(&s["peak_stress_ratio_wall"]),
+        ),
+        (
+            "history.csv FNV-1a",
+            "0x57f9358988c07603",
+            format!("{:#018x}", fnv1a64(&history)),
+        ),
+    ];
+    let changed: Vec<String> = checks
+        .iter()
+        .filter(|(_, pinned, now)| pinned != now)
+        .map(|(what, pinned, now)| format!("{what}: pinned {pinned}, now {now}"))
+        .collect();
+    assert!(
+        changed.is_empty(),
+        "the golden run changed (the physics or the output did; update the pins only with the \
+         reason in the commit; the run is in {}):\n{}",
+        dir.display(),
+        changed.join("\n")
+    );
+}
