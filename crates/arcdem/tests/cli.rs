@@ -703,6 +703,53 @@ fn compare_refuses_a_range_beyond_a_run_or_too_few_groups() {
     }
 }
 
+/// Bug, reported and not fixed here (the CLI source is being refactored): a new `arcdem run` in
+/// a folder that holds a finished run removes its checkpoint.json, pack.json and specimen.json
+/// but leaves its summary.json, history.csv and pictures. Stopped (or failed), the new run's
+/// folder has the old results beside the new config.toml, and `arcdem compare` takes it for a
+/// finished run of that config.
+#[test]
+#[ignore = "bug: a new run in a finished run's folder leaves the old summary.json and history.csv"]
+fn a_new_run_in_a_finished_folder_leaves_none_of_the_old_results() {
+    let dir = root().join("rerun");
+    copy_files(&full().dir, &dir);
+    let out = arcdem()
+        .args(tiny(&["run", "--quiet", "--stop-at-step", "100"]))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    for f in ["summary.json", "history.csv", "final.png", "curves.png"] {
+        assert!(
+            !dir.join(f).exists(),
+            "the earlier run's {f} is still there"
+        );
+    }
+}
+
+/// Bug, reported and not fixed here: a `run` refused for its saved specimen (another σ3, law or
+/// grains) has already replaced the --out folder's config.toml and job.json and removed its
+/// checkpoint.json: a stopped run there cannot be resumed any more.
+#[test]
+#[ignore = "bug: a refused run has already rewritten config.toml and removed checkpoint.json"]
+fn a_refused_run_leaves_its_folder_as_it_was() {
+    let dir = root().join("refused-run");
+    copy_files(stopped(), &dir);
+    let before = snapshot(&dir);
+    let out = arcdem()
+        .args(tiny(&["run", "--quiet", "--set", specimen_gz()]))
+        .args(["--set", "test.confining_pressure_kpa=100", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    refused(&out, "a specimen sheared under another σ3");
+    assert!(
+        snapshot(&dir) == before,
+        "the refused run changed the folder of the stopped run"
+    );
+}
+
 #[test]
 fn impossible_requests_fail_before_any_physics() {
     let dir = scratch("impossible");
