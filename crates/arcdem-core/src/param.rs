@@ -47,7 +47,12 @@ pub fn non_negative(name: &str, value: f64) -> Result<(), InvalidParameter> {
 
 /// `value` lies in [0, 1).
 pub fn fraction(name: &str, value: f64) -> Result<(), InvalidParameter> {
-    check(name, value, (0.0..1.0).contains(&value), "in [0, 1)")
+    check(
+        name,
+        value,
+        (0.0..1.0).contains(&value),
+        "a number in [0, 1)",
+    )
 }
 
 #[cfg(test)]

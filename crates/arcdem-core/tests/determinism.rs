@@ -87,9 +87,12 @@ fn non_finite_state_stops_with_step_and_particle() {
 
 /// The golden state: the hash of `falling_pack` after 20 000 steps (280 ovals falling onto a
 /// floor between two walls, with contacts, friction springs and neighbour-list rebuilds),
-/// taken on 86e6d96 before the World was split into modules. A change here means the physics
-/// (or the order of a floating-point sum) changed: update the number only in a commit that
-/// says why.
+/// first taken on 86e6d96 before the World was split into modules. Re-taken once (issue 15)
+/// when `state_hash` grew to cover the whole continuation state (springs, wall velocities, the
+/// servos' learned speeds, time, step, failed geometries); the trajectory itself was checked
+/// unchanged then (the old position-and-velocity hash still read 0xf8b2_bab4_b1f7_e757). A
+/// change here means the physics (or the order of a floating-point sum) changed: update the
+/// number only in a commit that says why.
 #[test]
 fn golden_state_hash_after_20000_steps() {
     let mut w = falling_pack();
@@ -105,4 +108,4 @@ fn golden_state_hash_after_20000_steps() {
     assert_eq!(w.state_hash(), GOLDEN_HASH, "got {:#018x}", w.state_hash());
 }
 
-const GOLDEN_HASH: u64 = 0xf8b2_bab4_b1f7_e757;
+const GOLDEN_HASH: u64 = 0x7b6f_4dad_d1e4_03c1;

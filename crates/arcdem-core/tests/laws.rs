@@ -324,7 +324,7 @@ fn equivalent_depth_law_sticks_slips_and_reverses_with_constant_stiffness() {
     check_stick_slip(&equivalent_depth(0.0));
 }
 
-/// A/ℓ → 2δ/3 for two circles (physics.md §2.2), so at small overlap the equivalent-depth law
+/// A/ℓ → 2δ/3 for two circles (docs/theory.md §2.2), so at small overlap the equivalent-depth law
 /// is a linear spring of stiffness ⅔ k_n, whatever the radii: the secant F_n/δ approaches the
 /// tangent stiffness the law reports (to O(δ/R)).
 #[test]
@@ -404,28 +404,28 @@ fn law_specs_with_invalid_parameters_are_refused_naming_the_field() {
                 area_stiffness: 0.0,
                 ..Default::default()
             }),
-            "contact.area_stiffness",
+            "contact.law.area_stiffness",
         ),
         (
             LawSpec::EquivalentDepth(EquivalentDepthLaw {
                 damping_ratio: -0.1,
                 ..Default::default()
             }),
-            "contact.damping_ratio",
+            "contact.law.damping_ratio",
         ),
         (
             LawSpec::EquivalentDepth(EquivalentDepthLaw {
                 normal_stiffness: f64::NAN,
                 ..Default::default()
             }),
-            "contact.normal_stiffness",
+            "contact.law.normal_stiffness",
         ),
         (
             LawSpec::Linear(LinearSpringDashpot {
                 tangential_damping: -1.0,
                 ..Default::default()
             }),
-            "contact.tangential_damping",
+            "contact.law.tangential_damping",
         ),
     ];
     for (spec, field) in cases {

@@ -5,7 +5,8 @@ use arcdem_core::boundary::AxisControl;
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::dynamics::LocalDamping;
 use arcdem_core::measure::{
-    friction_angle, orientation_fabric, WallStresses, BOTTOM, LEFT, RIGHT, TOP,
+    contact_stress, friction_angle, mean_stress, orientation_fabric, WallStresses, BOTTOM, LEFT,
+    RIGHT, TOP,
 };
 use arcdem_core::protocol::specimen::{self, Rect};
 use arcdem_core::protocol::*;
@@ -29,6 +30,13 @@ fn pack() -> &'static World {
         let params = PluviationParams {
             max_time: 3.0,
             seed: 7,
+            // poured at 1 % of the test's stiffness, then brought to it at rest
+            stiffen_to: Some(arcdem_core::protocol::pluviation::Stiffening {
+                law: LawSpec::default(),
+                from_scale: 0.01,
+                damping_ratio: 0.3,
+                duration: 0.02,
+            }),
             ..pluviation_params(500, WIDTH)
         };
         let law = LawSpec::default().scaled(0.01, Some(0.3));
@@ -52,12 +60,12 @@ fn test_params(pack: &World) -> WorldParams {
         skin: pack.params.skin,
         max_overlap_ratio: 0.5,
         damping_frame: Default::default(),
+        ..WorldParams::default()
     }
 }
 
 fn trimmed(tilt: f64, size: f64) -> World {
     let p = pack();
-    let region = specimen::usable_region(p, WIDTH, 0.004);
     let law = LawSpec::default();
     let trim = specimen::Trim {
         tilt,
@@ -65,8 +73,9 @@ fn trimmed(tilt: f64, size: f64) -> World {
         height: size,
         wall_friction: 10f64.to_radians().tan(),
     };
+    let centre = specimen::place(&specimen::FreeSurface::of(p, WIDTH), 0.004, &trim).unwrap();
     let mut w =
-        specimen::tilt_and_trim(p, &region, &trim, law.build().unwrap(), test_params(p)).unwrap();
+        specimen::tilt_and_trim(p, centre, &trim, law.build().unwrap(), test_params(p)).unwrap();
     let mut probe = World::new(w.shapes.clone(), law.build().unwrap(), w.params.clone());
     probe.add_particle(1, Vec2::ZERO, 0.0, 7800.0);
     w.params.dt = 0.25 * probe.critical_time_step(0.01);
@@ -114,9 +123,13 @@ fn pluviated_pack_has_a_horizontal_bedding_plane() {
         "mean direction {}°",
         f.direction.to_degrees()
     );
-    // at rest on the floor: the floor carries the weight
+    // at rest: the walls carry the weight, Σ_w F_w,y = −W (F_w the particles' force on wall w).
+    // The side walls' friction is signed: the pack rises a little as its contacts are stiffened
+    // (the overlaps shrink), so the walls' friction ends up pulling the grains down and the
+    // floor carries more than the weight (1.45 W measured here), which an |F_y| sum would
+    // miss.
     let weight: f64 = p.particles.mass.iter().sum::<f64>() * 9.81;
-    let floor = p.walls[0].normal_force() + p.walls[1].force.y.abs() + p.walls[2].force.y.abs();
+    let floor = -p.walls.iter().map(|w| w.force.y).sum::<f64>();
     assert!(
         (floor - weight).abs() < 0.02 * weight,
         "walls carry {floor}, weight {weight}"
@@ -170,7 +183,7 @@ fn tilting_turns_the_bedding_plane_by_delta() {
         };
         let w = specimen::tilt_and_trim(
             &p,
-            &region,
+            region.centre(),
             &trim,
             LawSpec::default().build().unwrap(),
             WorldParams::default(),
@@ -284,7 +297,7 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
         // lost at zero overlap and load continuously (F_n ∝ A), so the old reasoning, one of the
         // 5–7 contacts per lateral wall being ~15 % of its force, does not apply at I = 1e-3.
         // Measured (150 particles): mean 0.16 % / 0.14 %, worst 0.55 % / 0.30 % (Rigid A / B;
-        // the README's 676-particle default run: 0.52 % at every record). Bounds: 0.4 %, 1.2 %.
+        // the 676-particle default run of docs/validation.md: 0.52 % at every record). Bounds: 0.4 %, 1.2 %.
         let errs: Vec<f64> = b.records[2..]
             .iter()
             .map(|r| (r.sigma3 - 1e5).abs() / 1e5)
@@ -307,7 +320,9 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             let [sb, st, sl, sr] = r.wall_stress;
             let [tb, tt, tl, tr] = r.wall_shear;
             fy += (sb - st) * r.width - tl + tr;
-            fx += (sl - sr) * r.height - tb + tt;
+            // the walls' forces on the particles: the platens' tangents are −x (bottom) and +x
+            // (top), so the bottom's friction on the particles is +tb along x, the top's −tt
+            fx += (sl - sr) * r.height + tb - tt;
             scale += r.sigma1 * r.width;
         }
         println!(
@@ -333,15 +348,16 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             }
             // Rigid B: the laterals are free vertically: on average no vertical force on them. The
             // tangential servo drives F_t to 0 every step and learns the wall's mean speed, so
-            // only its lag is left: measured 1.3e-5 (left), 1.6e-4 (right) of the normal force;
-            // the bound is 4e-4 (was 2e-2)
+            // only its lag is left: measured 1.3e-5 / 1.6e-4 (left / right) of the normal force
+            // on the pre-stressed specimen, 2.7e-4 / 4.2e-4 on the stiffened one (issue 15);
+            // the bound is 1e-3 (was 2e-2)
             Boundary::RigidB => {
                 for (k, side) in [(2, "left"), (3, "right")] {
                     let shear: f64 = rec.iter().map(|r| r.wall_shear[k]).sum::<f64>();
                     let normal: f64 = rec.iter().map(|r| r.wall_stress[k] * r.height).sum::<f64>();
                     println!("{side}: mean shear / normal {:.2e}", shear / normal);
                     assert!(
-                        shear.abs() < 4e-4 * normal,
+                        shear.abs() < 1e-3 * normal,
                         "{side}: mean shear {shear} vs normal {normal}"
                     );
                 }
@@ -358,7 +374,7 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             early.iter().any(|&e| e > 0.0),
             "{boundary:?}: no contraction at the start: εv = {early:?}"
         );
-        // the peak: measured R = 4.62 / 4.81 (φp = 40.1° / 41.0°, Rigid A / B), the README's
+        // the peak: measured R = 4.62 / 4.81 (φp = 40.1° / 41.0°, Rigid A / B), docs/validation.md's
         // 656–676-particle runs under the same damping 40.0–44.4°. The peak of a small specimen
         // is one stick-slip event: ±1.5° between runs at 658 particles, so about ±3° at 150
         // (scatter ∝ 1/√N). The band φp = 34°–47° (R = 3.5–6.4) is twice that around the
@@ -524,4 +540,73 @@ fn mix_description_uses_config_units() {
         discs.describe(),
         "disc 3 mm in the number ratio 1, 2650 kg/m³"
     );
+}
+
+/// Regression (issue 15, "no pre-stress at the trim"): the pack is poured with contacts at 1 %
+/// of the test's stiffness; trimmed as it lay, each contact would carry ~100× the force its
+/// overlap carried in the pack (of the order of 1 MPa), and the specimen burst against its walls.
+/// The pack is now stiffened at rest before it is trimmed, so right after the trim the stress
+/// the contacts carry (Love–Weber, Σ f ⊗ l / A) is of the order of the overburden at the
+/// specimen's centre, σ_v = ρ g (h − y_c)/(1 + e), not 100× it.
+#[test]
+fn trimmed_specimen_carries_the_pack_self_weight_not_a_pre_stress() {
+    let p = pack();
+    let surface = specimen::free_surface(p, WIDTH);
+    let size = 0.03;
+    let trim = specimen::Trim {
+        tilt: 0.0,
+        width: size,
+        height: size,
+        wall_friction: 0.0,
+    };
+    let cy = specimen::place(&specimen::FreeSurface::of(p, WIDTH), 0.004, &trim)
+        .unwrap()
+        .y;
+    let mut w = trimmed(0.0, size);
+    w.step().unwrap(); // forces of the trimmed positions
+    let s = contact_stress(&w, size * size);
+    let e = 0.2; // the pack's void ratio, roughly (its exact value changes σ_v by a few %)
+    let sigma_v = 7800.0 * 9.81 * (surface - cy) / (1.0 + e);
+    let ratio = mean_stress(&s) / sigma_v;
+    assert!(
+        (0.1..3.0).contains(&ratio),
+        "contact stress {:.0} Pa against an overburden of {sigma_v:.0} Pa (ratio {ratio:.2})",
+        mean_stress(&s)
+    );
+}
+
+/// The placement of a tilted rectangle under a free surface: the paper's 240 × 120 mm specimen
+/// at every δ of its Series 1 fits a 285 mm container whose surface is 280 mm high (2 mm
+/// margins: the rotated rectangle needs at most 268.3 mm), the centre sits on the container's
+/// centre line, and a surface a few mm too low is refused saying by how much.
+#[test]
+fn the_paper_specimen_fits_a_square_pack_at_every_delta_of_the_series() {
+    let surface = specimen::FreeSurface::flat(0.285, 0.280);
+    for delta in [0.0f64, 15.0, 26.6, 30.0, 45.0, 60.0, 63.4, 75.0, 90.0] {
+        let trim = specimen::Trim {
+            tilt: delta.to_radians(),
+            width: 0.12,
+            height: 0.24,
+            wall_friction: 0.0,
+        };
+        let c = specimen::place(&surface, 0.002, &trim).unwrap();
+        assert!((c.x - 0.1425).abs() < 1e-12, "δ = {delta}°: centre {c:?}");
+        // the rotated rectangle's half height, and the slack split evenly above and below
+        let (s, co) = trim.tilt.sin_cos();
+        let half = 0.5 * (0.12 * s.abs() + 0.24 * co.abs());
+        assert!(
+            (c.y - 0.5 * (0.002 + half + 0.278 - half)).abs() < 1e-9,
+            "δ = {delta}°: {c:?}"
+        );
+    }
+    let low = specimen::FreeSurface::flat(0.285, 0.265);
+    let trim = specimen::Trim {
+        tilt: 26.6f64.to_radians(),
+        width: 0.12,
+        height: 0.24,
+        wall_friction: 0.0,
+    };
+    let e = specimen::place(&low, 0.002, &trim).unwrap_err().to_string();
+    // needs 268.3 + 4 mm of height, has 265: 7.3 mm short
+    assert!(e.contains("7.3 mm too low"), "{e}");
 }

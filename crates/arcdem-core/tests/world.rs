@@ -372,3 +372,62 @@ impl<T> Pop for Vec<T> {
         self.pop().expect("a non-empty array");
     }
 }
+
+/// Regression (issue 15, "friction history survives adding particles"): `World::add_particle`
+/// used to replace the neighbour list, so the next rebuild merged the tangential springs
+/// against an empty list: every curtain of a pluviation wiped the static friction of the whole
+/// deposit. A disc pressed against a heavy one by an external force with a tangential part
+/// below the Coulomb limit holds it by its spring; adding a far-away particle must leave the
+/// pair's spring, and so the two discs' motion, exactly as in a world without it.
+#[test]
+fn adding_a_particle_keeps_the_friction_springs_of_touching_pairs() {
+    let make = || {
+        let params = WorldParams {
+            dt: 1.0,
+            friction: 0.5,
+            local_damping: 0.7,
+            damping_mode: arcdem_core::dynamics::LocalDamping::All,
+            ..Default::default()
+        };
+        let mut w = World::new(
+            vec![Polyarc::disc(R).unwrap()],
+            LawSpec::default().build().unwrap(),
+            params,
+        );
+        w.add_particle_with_mass(0, Vec2::ZERO, 0.0, 1e6, 1e6);
+        // B cannot spin (a disc pulled along a contact would otherwise roll round A until the
+        // pull is normal to the contact)
+        let m = RHO * std::f64::consts::PI * R * R;
+        let b = w.add_particle_with_mass(0, Vec2::new(2.0 * R, 0.0), 0.0, m, 1e6);
+        // pressed on A with 100 N/m, pulled along the contact with 20 N/m (μ = 0.5)
+        w.particles.external_force[b] = Vec2::new(-100.0, 20.0);
+        w.params.dt = 0.2 * w.critical_time_step(0.01);
+        w
+    };
+    let spring = |w: &World| {
+        let s = w.state();
+        let k = s.pairs.iter().position(|p| *p == [0, 1]);
+        k.map(|k| s.pair_history[k])
+    };
+    let (mut a, mut b) = (make(), make());
+    for _ in 0..20_000 {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    let held = spring(&a).expect("the discs touch");
+    assert!(
+        (held.abs() - 20.0).abs() < 1.0,
+        "the spring holds the 20 N/m pull: {held}"
+    );
+    a.add_particle(0, Vec2::new(0.5, 0.5), 0.0, RHO);
+    for _ in 0..10 {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    assert_eq!(
+        spring(&a),
+        spring(&b),
+        "the spring must survive the insertion"
+    );
+    assert_eq!(a.particles.pos[1], b.particles.pos[1]);
+}

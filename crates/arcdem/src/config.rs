@@ -22,8 +22,9 @@ pub fn preset(name: &str) -> Result<&'static str> {
 }
 
 /// Keys that a config file may leave out (they have a default); `--set` may add them.
-pub const OPTIONAL_KEYS: [&str; 3] = [
+pub const OPTIONAL_KEYS: [&str; 4] = [
     "pack.friction_deg",
+    "pack.stiffening_time_s",
     "test.ramp_strain",
     "test.local_damping",
 ];
@@ -140,6 +141,12 @@ pub struct PackConfig {
     /// higher friction gives a looser deposit. The specimen is tested at `contact.friction_deg`.
     #[serde(default)]
     pub friction_deg: Option<f64>,
+    /// Once settled, the contacts are stiffened to `[contact.law]` over this simulated time (s)
+    /// and the pack settles again, so that a specimen trimmed from it starts with the forces the
+    /// pack carries, not 1/`stiffness_scale` times them (0 = keep the pouring stiffness, which
+    /// pre-stresses every specimen; omitted = 0.02 s).
+    #[serde(default = "default_stiffening_time")]
+    pub stiffening_time_s: f64,
     /// Contact stiffness during pluviation as a fraction of the test's (larger time step).
     pub stiffness_scale: f64,
     /// Viscous normal damping ratio ζ of the contacts during pluviation.
@@ -229,9 +236,36 @@ pub struct RunConfig {
 
 impl Config {
     fn from_value(value: toml::Value, origin: &str) -> Result<Config> {
-        let cfg: Config = value
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow::anyhow!("{origin}: {}", e.message()))?;
+        // no quantity of a config may be NaN or infinite: refused here with its key, before a
+        // check downstream compares it with something (an infinite width passes `w > 4 a`)
+        if let Some((key, v)) = non_finite(&value, "") {
+            bail!("{origin}: invalid value: {key} must be a finite number, got {v}");
+        }
+        // the law is an internally tagged enum, whose type errors do not say which field: every
+        // field of [contact.law] but `kind` is a number
+        if let Some(law) = value
+            .get("contact")
+            .and_then(|c| c.get("law"))
+            .and_then(|l| l.as_table())
+        {
+            for (k, v) in law {
+                if k != "kind" && !(v.is_float() || v.is_integer()) {
+                    bail!(
+                        "{origin}: invalid value for contact.law.{k}: expected a number, got {v}"
+                    );
+                }
+            }
+        }
+        // the path of the value that failed (`test.confining_pressure_kpa`), for the message
+        let cfg: Config = serde_path_to_error::deserialize(value).map_err(|e| {
+            let key = e.path().to_string();
+            let why = e.into_inner().message().to_string();
+            if key.is_empty() || key == "." || why.contains(&key) {
+                anyhow::anyhow!("{origin}: {why}")
+            } else {
+                anyhow::anyhow!("{origin}: invalid value for {key}: {why}")
+            }
+        })?;
         cfg.validate()
             .with_context(|| format!("{origin}: invalid value"))?;
         Ok(cfg)
@@ -297,9 +331,9 @@ impl Config {
         if p.number_ratio.iter().sum::<f64>() <= 0.0 {
             bail!("particles.number_ratio must not be all zero");
         }
-        if !(p.aspect_ratio > 0.0 && p.aspect_ratio <= 1.0) {
+        if !(p.aspect_ratio >= 0.05 && p.aspect_ratio <= 1.0) {
             bail!(
-                "particles.aspect_ratio must lie in (0, 1] (minor/major), got {}",
+                "particles.aspect_ratio must lie in [0.05, 1] (minor/major), got {}",
                 p.aspect_ratio
             );
         }
@@ -324,7 +358,37 @@ impl Config {
                 bail!("{k} must lie in [0, 90) degrees, got {v}");
             }
         }
+        if let Some(avail) = available_memory() {
+            let need = p.count as f64 * BYTES_PER_PARTICLE;
+            if need > avail {
+                bail!(
+                    "particles.count = {} would need about {:.1} GB ({} KB a particle), more than the {:.1} GB this machine has available",
+                    p.count,
+                    need / 1e9,
+                    BYTES_PER_PARTICLE / 1024.0,
+                    avail / 1e9
+                );
+            }
+        }
         let amax = p.major_axes_mm.iter().copied().fold(0.0, f64::max);
+        let amin = p
+            .major_axes_mm
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        if !(amax <= 1000.0 * amin && amax <= 1e4) {
+            bail!(
+                "particles.major_axes_mm must lie within a factor 1000 of each other and below 10 m, got {:?}",
+                p.major_axes_mm
+            );
+        }
+        if !(self.container.width_mm <= 1e4 * amax) {
+            bail!(
+                "container.width_mm must be at most 10⁴ major axes ({} mm): a container that wide holds more particles than a run can hold, got {}",
+                1e4 * amax,
+                self.container.width_mm
+            );
+        }
         if !(self.container.width_mm > 4.0 * amax) {
             bail!(
                 "container.width_mm must exceed four major axes ({} mm), got {}",
@@ -334,9 +398,9 @@ impl Config {
         }
         let k = &self.pack;
         non_negative("pack.drop_height_mm", k.drop_height_mm)?;
-        if !(k.curtain_height_mm >= amax) {
+        if !(k.curtain_height_mm >= amax && k.curtain_height_mm <= 1e3 * amax) {
             bail!(
-                "pack.curtain_height_mm must be at least the largest major axis ({amax} mm), got {}",
+                "pack.curtain_height_mm must be at least the largest major axis ({amax} mm) and at most 1000 of them, got {}",
                 k.curtain_height_mm
             );
         }
@@ -359,6 +423,7 @@ impl Config {
             );
         }
         non_negative("pack.damping_ratio", k.damping_ratio)?;
+        non_negative("pack.stiffening_time_s", k.stiffening_time_s)?;
         fraction("pack.settle_local_damping", k.settle_local_damping)?;
         positive("pack.settle_kinetic_ratio", k.settle_kinetic_ratio)?;
         positive("pack.settle_unbalanced_ratio", k.settle_unbalanced_ratio)?;
@@ -441,15 +506,52 @@ impl Config {
     }
 }
 
+fn default_stiffening_time() -> f64 {
+    0.02
+}
+
+/// The first float of `value` (a table, walked in key order) that is NaN or infinite, with its
+/// dotted key.
+fn non_finite(value: &toml::Value, key: &str) -> Option<(String, f64)> {
+    match value {
+        toml::Value::Float(x) if !x.is_finite() => Some((key.to_string(), *x)),
+        toml::Value::Table(t) => t.iter().find_map(|(k, v)| {
+            let key = if key.is_empty() {
+                k.clone()
+            } else {
+                format!("{key}.{k}")
+            };
+            non_finite(v, &key)
+        }),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| non_finite(v, &format!("{key}[{i}]"))),
+        _ => None,
+    }
+}
+
+/// Bytes a particle takes at the peak of a run (measured: 1.8 KB per particle for OVAL10K,
+/// docs/performance.md), with a margin.
+pub const BYTES_PER_PARTICLE: f64 = 4096.0;
+
+/// The memory this machine has available (bytes), where it can be read (Linux).
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
 /// The lateral boundary from its config name, refused with a message naming the key.
 fn boundary_from_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Boundary, D::Error> {
     use serde::de::Error;
     let name = String::deserialize(d)?;
     Boundary::parse(&name).ok_or_else(|| {
         D::Error::custom(if name == "flexible" {
-            "test.boundary = \"flexible\" (the membrane) is not implemented yet; use rigid_a or rigid_b".to_string()
+            "invalid value: test.boundary = \"flexible\" (the membrane) is not implemented yet; use rigid_a or rigid_b".to_string()
         } else {
-            format!("test.boundary must be \"rigid_a\" or \"rigid_b\", got \"{name}\"")
+            format!("invalid value: test.boundary must be \"rigid_a\" or \"rigid_b\", got \"{name}\"")
         })
     })
 }

@@ -42,6 +42,10 @@ struct JobArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Check the config and the files it names, print what would be built (particles, sizes,
+    /// stages, a rough time) and exit: no physics, no files.
+    #[arg(long)]
+    dry_run: bool,
     /// Write a checkpoint and stop once the simulation reaches this step (for testing resume).
     #[arg(long, hide = true)]
     stop_at_step: Option<u64>,
@@ -195,6 +199,11 @@ fn real_main() -> Result<i32> {
     let job = |args: JobArgs, goal: pipeline::Goal| -> Result<i32> {
         let cfg = load_config(&args)?;
         let mut p = pipeline::Pipeline::new(cfg, &args.out, args.quiet, args.stop_at_step)?;
+        if args.dry_run {
+            print!("{}", p.plan(goal)?);
+            println!("dry run: nothing simulated, nothing written");
+            return Ok(0);
+        }
         let outcome = p.execute(goal, false)?;
         report(outcome, &args.out)
     };

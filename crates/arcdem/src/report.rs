@@ -30,6 +30,9 @@ pub struct PackInfo {
     pub simulated_time_s: f64,
     pub time_step_s: f64,
     pub steps: u64,
+    /// Contact geometries that failed while pouring (0 in a healthy run).
+    #[serde(default)]
+    pub geometry_failures: u64,
     pub wall_time_s: f64,
     pub seed: u64,
 }
@@ -63,6 +66,9 @@ pub struct SpecimenInfo {
     pub converged: bool,
     pub consolidation_time_s: f64,
     pub time_step_s: f64,
+    /// Contact geometries that failed while consolidating (0 in a healthy run).
+    #[serde(default)]
+    pub geometry_failures: u64,
     pub wall_time_s: f64,
     pub seed: u64,
 }
@@ -73,7 +79,7 @@ pub const SMOOTHING_WINDOW_STRAIN: f64 = 0.005;
 /// `summary.json`: the result of a biaxial test (units in the names; strains as fractions,
 /// compression positive). The statistics come from [`ShearStatistics`]. Written with its keys
 /// in alphabetical order (as a JSON map).
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Summary {
     pub peak_stress_ratio_wall: f64,
     pub peak_friction_angle_wall_deg: f64,
@@ -110,6 +116,8 @@ pub struct Summary {
     pub records: usize,
     pub steps: u64,
     pub time_step_s: f64,
+    /// Contact geometries that failed in the specimen (consolidation and shearing).
+    pub geometry_failures: u64,
     pub wall_time_s: f64,
     pub seed: u64,
 }
@@ -162,6 +170,7 @@ impl Summary {
             records: rec.len(),
             steps: world.step_index,
             time_step_s: world.params.dt,
+            geometry_failures: world.geometry_failures(),
             wall_time_s: wall,
             seed: c.seed,
         }

@@ -6,6 +6,7 @@ use crate::config::Config;
 use anyhow::{anyhow, Result};
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::dynamics::LocalDamping;
+use arcdem_core::protocol::pluviation::Stiffening;
 use arcdem_core::protocol::specimen::Trim;
 use arcdem_core::protocol::{
     BiaxialParams, ConsolidationParams, ParticleMix, Pluviation, PluviationParams,
@@ -61,7 +62,20 @@ pub fn pluviation(c: &Config) -> PluviationParams {
         max_time: k.max_time_s,
         check_every: 100,
         seed: c.seed,
+        stiffen_to: stiffening(c),
     }
+}
+
+/// Raising the settled pack to `[contact.law]`'s stiffness over `pack.stiffening_time_s`
+/// (None when that is 0 or the pack is poured at the test's stiffness already).
+pub fn stiffening(c: &Config) -> Option<Stiffening> {
+    let k = &c.pack;
+    (k.stiffening_time_s > 0.0 && k.stiffness_scale < 1.0).then(|| Stiffening {
+        law: c.contact.law.clone(),
+        from_scale: k.stiffness_scale,
+        damping_ratio: k.damping_ratio,
+        duration: k.stiffening_time_s,
+    })
 }
 
 /// A resumed pluviation takes the settling limits of a changed config (`arcdem resume --set`).
@@ -72,6 +86,9 @@ pub fn update_pack_limits(c: &Config, pl: &mut Pluviation) {
     p.max_time = k.max_time_s;
     p.settle_kinetic_ratio = k.settle_kinetic_ratio;
     p.settle_unbalanced_ratio = k.settle_unbalanced_ratio;
+    if pl.stiffening_start.is_none() {
+        p.stiffen_to = stiffening(c);
+    }
 }
 
 /// What to cut out of the master pack.
@@ -97,6 +114,7 @@ pub fn specimen_world(c: &Config, mix: &ParticleMix, dt: f64) -> Result<WorldPar
         skin: mix.skin().map_err(|e| anyhow!("particles: {e}"))?,
         max_overlap_ratio: 0.5,
         damping_frame: Default::default(),
+        ..WorldParams::default()
     })
 }
 
@@ -223,8 +241,13 @@ mod tests {
         let c = default_with(&["test.axial_strain_rate=0", "test.inertial_number=1e-4"]);
         let m = mix(&c);
         let b = biaxial(&c, &m).unwrap();
-        // I = ε̇ d̄ / √(σ3/ρ)
-        let i = b.strain_rate * b.mean_size / (b.pressure / b.density).sqrt();
-        assert!((i - 1e-4).abs() < 1e-16, "I = {i}");
+        // ε̇ = I √(σ3/ρ) / d̄ with σ3 = 200 kPa, ρ = 7800 kg/m³ and the mix's d̄ = 2 mm (the
+        // number-weighted mean major axis of 4/2/1 mm at 1:1:2), independently of `biaxial`
+        let expected = 1e-4 * (2e5f64 / 7800.0).sqrt() / 2e-3;
+        assert!(
+            (b.strain_rate - expected).abs() < 1e-12 * expected,
+            "ε̇ = {} /s, expected {expected}",
+            b.strain_rate
+        );
     }
 }

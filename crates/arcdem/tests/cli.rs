@@ -6,6 +6,10 @@
 //! below): a master pack, a run from it, a run from its specimen stopped before the end, and two
 //! copies of the stopped folder, one resumed as it was and one extended. Each scenario copies
 //! what it changes, so the scenarios can run in any order and in parallel.
+//!
+//! Why one file of ~1 000 lines: the fixtures are process-wide (`OnceLock`), and every
+//! integration-test file is its own process, so splitting the scenarios into files would run
+//! the shrunk pipeline once per file (about 20 s each on 2 cores).
 mod common;
 
 use common::*;
@@ -183,7 +187,7 @@ fn assert_resume_refused(
     std::fs::read_to_string(dir.join("config.toml")).unwrap()
 }
 
-/// The history.csv columns, in order (the README's list). (Tightened: eight of them were looked
+/// The history.csv columns, in order (docs/outputs.md). (Tightened: eight of them were looked
 /// for in the header.)
 const HISTORY_COLUMNS: &str = "step,time_s,axial_strain,volumetric_strain,sigma1_wall_kpa,\
 sigma3_wall_kpa,stress_ratio_wall,void_ratio,coordination_number,inertial_number,\
@@ -218,6 +222,7 @@ fn pack_writes_its_files_and_a_settled_pack() {
             "simulated_time_s",
             "time_step_s",
             "steps",
+            "geometry_failures",
             "wall_time_s",
             "seed",
         ],
@@ -270,7 +275,13 @@ fn run_writes_every_output_with_its_columns_and_keys() {
         "a finished run keeps no checkpoint"
     );
     assert_eq!(json(dir.join("job.json"))["goal"], "run");
-    // tightened: the README's keys, exactly (twelve of them were looked for)
+    // no contact lost to a failed geometry, neither in the specimen nor in the pack
+    assert_eq!(s["geometry_failures"], 0, "lost contacts in the specimen");
+    assert_eq!(
+        json(dir.join("specimen_summary.json"))["geometry_failures"],
+        0
+    );
+    // tightened: docs/outputs.md's keys, exactly (twelve of them were looked for)
     assert_keys(
         s,
         &[
@@ -307,6 +318,7 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "records",
             "steps",
             "time_step_s",
+            "geometry_failures",
             "wall_time_s",
             "seed",
         ],
@@ -359,6 +371,7 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "converged",
             "consolidation_time_s",
             "time_step_s",
+            "geometry_failures",
             "wall_time_s",
             "seed",
         ],
@@ -601,7 +614,7 @@ fn compare_over_the_common_range_and_by_group() {
     assert_ok(&out);
     assert_png(&fig);
     let (head, rows) = read_csv(&root().join("cmp.csv"));
-    // added: the README's columns, in order
+    // added: docs/outputs.md's columns, in order
     let want: Vec<&str> = vec![
         "label",
         "run_dir",
@@ -709,7 +722,6 @@ fn compare_refuses_a_range_beyond_a_run_or_too_few_groups() {
 /// folder has the old results beside the new config.toml, and `arcdem compare` takes it for a
 /// finished run of that config.
 #[test]
-#[ignore = "bug: a new run in a finished run's folder leaves the old summary.json and history.csv"]
 fn a_new_run_in_a_finished_folder_leaves_none_of_the_old_results() {
     let dir = root().join("rerun");
     copy_files(&full().dir, &dir);
@@ -728,11 +740,10 @@ fn a_new_run_in_a_finished_folder_leaves_none_of_the_old_results() {
     }
 }
 
-/// Bug, reported and not fixed here: a `run` refused for its saved specimen (another σ3, law or
-/// grains) has already replaced the --out folder's config.toml and job.json and removed its
-/// checkpoint.json: a stopped run there cannot be resumed any more.
+/// Regression (issue 15): a `run` refused for its saved specimen (another σ3, law or grains)
+/// used to have replaced the --out folder's config.toml and job.json and removed its
+/// checkpoint.json already, so a stopped run there could not be resumed any more.
 #[test]
-#[ignore = "bug: a refused run has already rewritten config.toml and removed checkpoint.json"]
 fn a_refused_run_leaves_its_folder_as_it_was() {
     let dir = root().join("refused-run");
     copy_files(stopped(), &dir);
@@ -820,7 +831,10 @@ fn bad_input_names_the_key() {
         ("contact.friction_deg=95", "contact.friction_deg"),
         ("pack.friction_deg=-1", "pack.friction_deg"),
         ("particles.aspect_ratio=-1", "particles.aspect_ratio"),
-        ("contact.law.area_stiffness=-5", "contact.area_stiffness"),
+        (
+            "contact.law.area_stiffness=-5",
+            "contact.law.area_stiffness",
+        ),
     ] {
         let why = if unknown.contains(&set) {
             "unknown key"
@@ -908,7 +922,9 @@ fn presets_print_as_configs() {
     // was a search for the text "count = 30000" and "height_mm = 240.0" anywhere in the file;
     // now the keys themselves
     let paper = preset("paper");
-    assert_eq!(paper["particles"]["count"].as_integer(), Some(30_000));
+    // the square master pack of issue 15: at least the paper's 30 000, in a 285 mm container
+    assert_eq!(paper["particles"]["count"].as_integer(), Some(34_000));
+    assert_eq!(paper["container"]["width_mm"].as_float(), Some(285.0));
     assert_eq!(paper["specimen"]["height_mm"].as_float(), Some(240.0));
     let out = arcdem().args(["config", "nonsense"]).output().unwrap();
     assert!(refused(&out, "an unknown preset").contains("nonsense"));
@@ -963,4 +979,46 @@ fn bench_prints_json() {
     assert!(o["particles"].as_u64().unwrap() > 10_000);
     let zo = o["contacts_per_particle"].as_f64().unwrap();
     assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
+}
+
+/// `--dry-run` checks what a run would check and writes nothing: the paper preset's specimen
+/// fits the master pack it would pour (34 000 particles in 285 mm) at every δ of the paper's
+/// Series 1, the plan names its stages, and a file that cannot be read is refused naming its
+/// key, with no run folder left behind.
+#[test]
+fn dry_run_plans_every_delta_of_the_paper_series_and_writes_nothing() {
+    let dir = scratch("dry-run").join("run");
+    for delta in ["0", "15", "30", "45", "60", "75", "90"] {
+        let out = arcdem()
+            .args(["run", "--preset", "paper", "--dry-run", "--set"])
+            .arg(format!("specimen.tilt_angle_deg={delta}"))
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert_ok(&out);
+        let plan = String::from_utf8_lossy(&out.stdout);
+        for stage in [
+            "master pack: pour 34000",
+            "specimen: tilt",
+            "shear: rigid_a",
+            "nothing written",
+        ] {
+            assert!(plan.contains(stage), "δ = {delta}: {plan}");
+        }
+        assert!(!dir.exists(), "a dry run wrote {}", dir.display());
+    }
+    let out = arcdem()
+        .args([
+            "run",
+            "--quiet",
+            "--set",
+            "pack.file=\"no/such/pack.json\"",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(refused(&out, "a missing pack file").contains("pack.file"));
+    assert!(!dir.exists(), "a refused run left {}", dir.display());
 }

@@ -12,7 +12,7 @@
 //!
 //! * **Exact** ([`exact_values_are_unchanged`]): the pack's steps and void ratio, the specimen's
 //!   grains and void ratio, the shear's `steps` and `records`, the raw `peak_stress_ratio_wall`
-//!   to the digits summary.json gives, and a checksum of history.csv (FNV-1a, 64 bit). The
+//!   to the digits summary.json gives, checksums of history.csv and of summary.json but its wall time (FNV-1a, 64 bit). The
 //!   simulation is deterministic (the same bits for any thread count), so a change of any of
 //!   these means the physics or the output changed. Update them only with the reason stated in
 //!   the commit that does (the test prints the new values). A refactor that promises the same
@@ -23,16 +23,18 @@
 //!   law, another integrator) changes the exact values but should stay within this; one outside it
 //!   changed the material's strength by more than the noise of another seed.
 //!
-//! The replicas behind the tolerance, measured on 2026-12-15 (branch `tests-cli` at 86e6d96),
-//! [`GOLDEN`] with `--set seed=N`, smoothed φp in degrees (grains in the specimen, e0):
+//! The replicas behind the tolerance, measured on 2026-12-15 on the code with the issue-15
+//! preparation fixes (the pins were re-taken once then, for the reasons given in
+//! docs/experiments/golden-run.md), [`GOLDEN`] with `--set seed=N`, smoothed φp in degrees
+//! (grains in the specimen, e0):
 //!
 //! | seed | 42 | 1 | 2 | 3 | 4 | 5 | 6 | 7 |
 //! |---|---|---|---|---|---|---|---|---|
-//! | φp smoothed | 44.914 | 42.869 | 44.100 | 45.969 | 41.733 | 41.669 | 42.125 | 40.669 |
-//! | grains | 243 | 234 | 246 | 248 | 248 | 236 | 238 | 236 |
-//! | e0 | 0.2029 | 0.2093 | 0.2135 | 0.2119 | 0.2144 | 0.2135 | 0.2114 | 0.2149 |
+//! | φp smoothed | 39.267 | 49.123 | 43.534 | 43.595 | 44.363 | 39.877 | 40.478 | 41.510 |
+//! | grains | 245 | 241 | 248 | 242 | 241 | 231 | 238 | 234 |
+//! | e0 | 0.2146 | 0.2031 | 0.2146 | 0.2150 | 0.2059 | 0.2132 | 0.2122 | 0.2128 |
 //!
-//! mean 43.006°, sample sd 1.824° (8 runs), so the tolerance is 3 sd = 5.5°. Same record in
+//! mean 42.72°, sample sd 3.20° (8 runs), so the tolerance is 3 sd = 9.6°. Same record in
 //! docs/experiments/golden-run.md. The results are those of x86-64 Linux; another platform's libm
 //! may round a last bit differently and fail the exact pins while passing the scatter one.
 mod common;
@@ -65,8 +67,8 @@ const GOLDEN: [&str; 18] = [
 ];
 
 /// The smoothed peak friction angle at seed 42 (degrees), and its tolerance, 3 replica sds.
-const SMOOTHED_PEAK_DEG: f64 = 44.914;
-const SMOOTHED_PEAK_TOLERANCE_DEG: f64 = 5.5;
+const SMOOTHED_PEAK_DEG: f64 = 39.267;
+const SMOOTHED_PEAK_TOLERANCE_DEG: f64 = 9.6;
 
 /// The golden run, once for both tests: its folder.
 fn golden() -> &'static PathBuf {
@@ -98,33 +100,45 @@ fn exact_values_are_unchanged() {
     let specimen = json(dir.join("specimen_summary.json"));
     let s = json(dir.join("summary.json"));
     let history = std::fs::read(dir.join("history.csv")).unwrap();
+    // summary.json as written (keys, their order, every value) but its wall time
+    let summary_text: String = std::fs::read_to_string(dir.join("summary.json"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.contains("\"wall_time_s\""))
+        .collect::<Vec<_>>()
+        .join("\n");
     // (what, pinned, now): numbers as summary.json writes them (the shortest digits that read
     // back as the same double), in the order the run computes them
     let text = |v: &Value| v.to_string();
     let checks = [
-        ("pack steps", "36500", text(&pack["steps"])),
+        ("pack steps", "56600", text(&pack["steps"])),
         (
             "pack void_ratio",
-            "0.2629701043368784",
+            "0.27503015217794236",
             text(&pack["void_ratio"]),
         ),
-        ("specimen particles", "243", text(&specimen["particles"])),
+        ("specimen particles", "245", text(&specimen["particles"])),
         (
             "specimen void_ratio",
-            "0.20289286379283444",
+            "0.21455866043132854",
             text(&specimen["void_ratio"]),
         ),
-        ("steps", "113183", text(&s["steps"])),
+        ("steps", "101983", text(&s["steps"])),
         ("records", "51", text(&s["records"])),
         (
             "peak_stress_ratio_wall",
-            "5.849977821253928",
+            "4.5679992607834485",
             text(&s["peak_stress_ratio_wall"]),
         ),
         (
             "history.csv FNV-1a",
-            "0x57f9358988c07603",
+            "0x7e8476a26e903848",
             format!("{:#018x}", fnv1a64(&history)),
+        ),
+        (
+            "summary.json FNV-1a (but wall_time_s)",
+            "0xa62633261cd51a2b",
+            format!("{:#018x}", fnv1a64(summary_text.as_bytes())),
         ),
     ];
     let changed: Vec<String> = checks

@@ -5,8 +5,10 @@
 pub mod curve;
 mod fabric;
 pub mod shear;
+mod stress;
 mod walls;
 
 pub use fabric::{contact_fabric, coordination_number, orientation_fabric, Fabric};
 pub use shear::{BiaxialRecord, ShearStatistics};
+pub use stress::{contact_stress, mean_stress};
 pub use walls::{friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};

@@ -43,7 +43,8 @@ pub struct BiaxialRecord {
     /// Normal stress of each wall (Pa): bottom, top, left, right.
     pub wall_stress: [f64; 4],
     /// Tangential force of the particles on each wall along its tangent (N/m): bottom, top,
-    /// left, right (tangents +x, −x, +y, −y).
+    /// left, right (tangents −x, +x, +y, −y: each wall's `Wall::tangent`, its normal turned
+    /// counter-clockwise).
     pub wall_shear: [f64; 4],
 }
 
@@ -93,7 +94,7 @@ pub struct ShearStatistics {
     pub peak: Option<(usize, f64)>,
     /// Peak of the running mean of σ1/σ3 over `window`: (record index, mean ratio).
     pub smoothed_peak: Option<(usize, f64)>,
-    /// Mean σ1/σ3 over the records at ε1 ≥ 0.9 ε1,max (NaN with none).
+    /// Mean σ1/σ3 over the records at ε1 ≥ 0.9 ε1,max (0 when there are none).
     pub residual_stress_ratio: f64,
     /// Largest εv over all records (compression positive: the most contracted state).
     pub max_contraction_volumetric_strain: f64,
@@ -150,35 +151,38 @@ impl ShearStatistics {
 mod tests {
     use super::*;
 
-    fn record(strain: f64, ratio: f64) -> BiaxialRecord {
+    /// Record k of a made-up test: ε1 = k %, R as given, σ3 = 10⁵ + 1000 k Pa, I = 10⁻⁴ k,
+    /// εv as given, platen stresses differing by `d` (so the imbalance is d/σ1), damping power
+    /// ratio 0.1 k. Record 0 gets absurd values where the statistics must leave it out.
+    fn record(k: usize, ratio: f64, ev: f64, d: f64) -> BiaxialRecord {
+        let sigma3 = 1e5 + 1000.0 * k as f64;
+        let sigma1 = ratio * sigma3;
         BiaxialRecord {
-            step: 0,
+            step: k as u64,
             time: 0.0,
-            axial_strain: strain,
-            volumetric_strain: -strain,
-            sigma1: ratio * 1e5,
-            sigma3: 1e5,
+            axial_strain: 0.01 * k as f64,
+            volumetric_strain: ev,
+            sigma1,
+            sigma3,
             stress_ratio: ratio,
             void_ratio: 0.2,
             coordination_number: 4.0,
-            inertial_number: 1e-4,
+            inertial_number: if k == 0 { 1.0 } else { 1e-4 * k as f64 },
             unbalanced_ratio: 0.0,
-            damping_power_ratio: 0.1,
+            damping_power_ratio: if k == 0 { 9.0 } else { 0.1 * k as f64 },
             width: 0.1,
             height: 0.2,
-            wall_stress: [ratio * 1e5, ratio * 1e5, 1e5, 1e5],
+            wall_stress: [sigma1 + 0.5 * d, sigma1 - 0.5 * d, sigma3, sigma3],
             wall_shear: [0.0; 4],
         }
     }
 
     #[test]
     fn statistics_of_a_known_curve() {
-        // R = 1 (start), 3, 2, 4, 3.5 at ε1 = 0, 1, 2, 3, 4 %
-        let r: Vec<BiaxialRecord> = [1.0, 3.0, 2.0, 4.0, 3.5]
-            .iter()
-            .enumerate()
-            .map(|(k, &x)| record(0.01 * k as f64, x))
-            .collect();
+        let ratio = [1.0, 3.0, 2.0, 4.0, 3.5];
+        let ev = [0.0, 0.002, 0.001, -0.005, -0.01];
+        let d = [1e9, 1000.0, -2000.0, 1000.0, -2000.0];
+        let r: Vec<BiaxialRecord> = (0..5).map(|k| record(k, ratio[k], ev[k], d[k])).collect();
         let s = ShearStatistics::of(&r, 1e5, 0.04, 0.02);
         assert_eq!(s.peak, Some((3, 4.0)));
         // window 2 %, records after the first: the means at ε1 = 1, 2, 3, 4 % are
@@ -188,11 +192,29 @@ mod tests {
         assert!((m - 3.75).abs() < 1e-12);
         // ε1 ≥ 3.6 %: the last record only
         assert_eq!(s.residual_stress_ratio, 3.5);
-        // εv = −ε1: the start is the most contracted
-        assert_eq!(s.max_contraction_volumetric_strain, 0.0);
-        assert_eq!(s.max_sigma3_servo_error, 0.0);
-        assert_eq!(s.max_vertical_wall_imbalance, 0.0);
-        assert!((s.mean_damping_power_ratio - 0.1).abs() < 1e-15);
+        assert_eq!(s.max_contraction_volumetric_strain, 0.002);
+        // record 0's I = 1 is left out
+        assert!((s.max_inertial_number - 4e-4).abs() < 1e-18);
+        // |σ3 − p|/p over records 1–4: largest at k = 4
+        assert!((s.max_sigma3_servo_error - 0.04).abs() < 1e-15);
+        // |d|/σ1 = 1000/3.03e5, 2000/2.04e5, 1000/4.12e5, 2000/3.64e5 (σ1 = R σ3)
+        let imb: Vec<f64> = (1..5)
+            .map(|k| d[k].abs() / (ratio[k] * (1e5 + 1000.0 * k as f64)))
+            .collect();
+        let max = imb.iter().copied().fold(0.0, f64::max);
+        let mean = imb.iter().sum::<f64>() / 4.0;
+        assert!((s.max_vertical_wall_imbalance - max).abs() < 1e-15, "{s:?}");
+        assert!(
+            (s.mean_vertical_wall_imbalance - mean).abs() < 1e-15,
+            "{s:?}"
+        );
+        // (0.1 + 0.2 + 0.3 + 0.4)/4, record 0's 9.0 left out
+        assert!((s.mean_damping_power_ratio - 0.25).abs() < 1e-15);
+        // no record reaches 0.9 × 50 %: no residual level
+        assert_eq!(
+            ShearStatistics::of(&r, 1e5, 0.5, 0.02).residual_stress_ratio,
+            0.0
+        );
         assert_eq!(peak(&r[..1]), None);
     }
 }

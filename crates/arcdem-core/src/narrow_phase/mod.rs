@@ -20,11 +20,28 @@ mod polyarc_wall;
 mod region;
 
 pub use disc_wall::disc_wall;
-pub use polyarc_polyarc::{disc_disc, polyarc_polyarc, polyarc_polyarc_near};
-pub use polyarc_wall::polyarc_wall;
+pub use polyarc_polyarc::{
+    disc_disc, polyarc_polyarc, polyarc_polyarc_near, polyarc_polyarc_near_checked,
+};
+pub use polyarc_wall::{polyarc_wall, polyarc_wall_checked};
 pub use region::{support, WorldArc};
 
 use crate::math::Vec2;
+
+/// Why the geometry of an overlap that exists could not be built: the contact is lost for that
+/// step (no force). The world counts these and stops when they exceed its bound.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum GeometryFailure {
+    /// More outline crossings than the routine holds.
+    #[error("too many outline crossings")]
+    TooManyCrossings,
+    /// An odd number of crossings, or entries and exits that do not alternate.
+    #[error("crossings that do not pair into entries and exits")]
+    UnpairedCrossings,
+    /// The overlap region had more vertices than the routine holds.
+    #[error("an overlap region with too many vertices")]
+    RegionOverflow,
+}
 
 /// The geometry of one contact, in world coordinates (SI).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -2,7 +2,7 @@
 //! junctions and for more than two outline crossings.
 
 use super::region::{sort_along_outline, support, OutlinePoint, Region, WorldArc};
-use super::ContactGeometry;
+use super::{ContactGeometry, GeometryFailure};
 use crate::math::Vec2;
 use arrayvec::ArrayVec;
 
@@ -15,7 +15,8 @@ struct Crossing {
     entering: bool,
 }
 
-/// Intersections of the circles of arcs `ai` and `bj` that lie on both arcs.
+/// Intersections of the circles of arcs `ai` and `bj` that lie on both arcs. Returns false
+/// when a crossing had to be dropped because `out` is full.
 #[inline]
 fn arc_arc_crossings(
     ai: &WorldArc,
@@ -23,17 +24,17 @@ fn arc_arc_crossings(
     bj: &WorldArc,
     ib: usize,
     out: &mut ArrayVec<Crossing, MAX_CROSS>,
-) {
+) -> bool {
     let d = bj.c - ai.c;
     let d2 = d.norm2();
     let rs = ai.r + bj.r;
     let rd = ai.r - bj.r;
     if d2 >= rs * rs || d2 <= rd * rd {
-        return; // apart, or one circle inside the other: the two circles do not cross
+        return true; // apart, or one circle inside the other: the two circles do not cross
     }
     let dist = d2.sqrt(); // > 0: d2 > rd² ≥ 0
     if dist <= rd.abs() {
-        return; // round-off of the square root at the nested limit
+        return true; // round-off of the square root at the nested limit
     }
     let nrm = d / dist;
     // s = r_i − a computed without cancellation; h² = s (2 r_i − s)
@@ -41,15 +42,20 @@ fn arc_arc_crossings(
     let a = ai.r - s;
     let h2 = s * (2.0 * ai.r - s);
     if h2 <= 0.0 {
-        return;
+        return true;
     }
     let h = h2.sqrt();
     let pn = nrm.perp();
+    let mut complete = true;
     for sign in [1.0, -1.0] {
         let rel = nrm * a + pn * (sign * h);
         let ua = rel * ai.ir;
         let ub = (rel - d) * bj.ir;
-        if ai.contains(ua) && bj.contains(ub) && !out.is_full() {
+        if ai.contains(ua) && bj.contains(ub) {
+            if out.is_full() {
+                complete = false;
+                continue;
+            }
             let p = ai.c + rel;
             // entering B when A's CCW tangent points against B's outward normal
             let entering = ua.perp().dot(ub) < 0.0;
@@ -70,13 +76,14 @@ fn arc_arc_crossings(
             });
         }
     }
+    complete
 }
 
 /// Contact geometry of two convex polyarcs given by their world arcs, or `None` when their
 /// outlines do not cross (apart, touching at a point, or — pathologically — one inside the
 /// other, which the caller's bounding-circle test and overlap checks must rule out).
 pub fn polyarc_polyarc(a: &[WorldArc], b: &[WorldArc]) -> Option<ContactGeometry> {
-    overlap(a, b, ALL_ARCS, ALL_ARCS)
+    overlap(a, b, ALL_ARCS, ALL_ARCS).ok().flatten()
 }
 
 /// Every arc of a body (bit k set: arc k may cross the other body).
@@ -96,16 +103,31 @@ pub fn polyarc_polyarc_near(
     cb: Vec2,
     rb: f64,
 ) -> Option<ContactGeometry> {
+    polyarc_polyarc_near_checked(a, ca, ra, b, cb, rb)
+        .ok()
+        .flatten()
+}
+
+/// [`polyarc_polyarc_near`], telling a failed geometry (an overlap whose crossings could not
+/// be paired or held, see [`GeometryFailure`]) apart from no contact.
+pub fn polyarc_polyarc_near_checked(
+    a: &[WorldArc],
+    ca: Vec2,
+    ra: f64,
+    b: &[WorldArc],
+    cb: Vec2,
+    rb: f64,
+) -> Result<Option<ContactGeometry>, GeometryFailure> {
     let d = cb - ca;
     let n = d.norm();
     if n == 0.0 || a.len() > 64 || b.len() > 64 {
-        return polyarc_polyarc(a, b);
+        return overlap(a, b, ALL_ARCS, ALL_ARCS);
     }
     let u = d / n;
     let hi_a = support(a, u);
     let lo_b = -support(b, -u);
     if hi_a < lo_b {
-        return None;
+        return Ok(None);
     }
     let mut mask_a = 0u64;
     for (k, w) in a.iter().enumerate() {
@@ -120,13 +142,22 @@ pub fn polyarc_polyarc_near(
         mask_b |= (keep as u64) << k;
     }
     if mask_a == 0 || mask_b == 0 {
-        return None;
+        return Ok(None);
     }
     overlap(a, b, mask_a, mask_b)
 }
 
-fn overlap(a: &[WorldArc], b: &[WorldArc], mask_a: u64, mask_b: u64) -> Option<ContactGeometry> {
+/// The overlap of the arcs of `a` and `b` selected by the masks: `Ok(None)` when the outlines
+/// do not cross (or only graze), an error when they cross in a way no convex overlap can.
+fn overlap(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    mask_a: u64,
+    mask_b: u64,
+) -> Result<Option<ContactGeometry>, GeometryFailure> {
+    use GeometryFailure::*;
     let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
+    let mut complete = true;
     for (i, ai) in a.iter().enumerate() {
         if mask_a & (1 << (i & 63)) == 0 {
             continue;
@@ -140,25 +171,34 @@ fn overlap(a: &[WorldArc], b: &[WorldArc], mask_a: u64, mask_b: u64) -> Option<C
             if (ai.bc - bj.bc).norm2() > rb * rb {
                 continue;
             }
-            arc_arc_crossings(ai, i, bj, j, &mut cr);
+            complete &= arc_arc_crossings(ai, i, bj, j, &mut cr);
         }
+    }
+    if !complete {
+        return Err(TooManyCrossings);
     }
     let n = cr.len();
     if n < 2 {
-        return None;
+        return Ok(None);
     }
     let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
     let m = sort_along_outline(&mut cr[..n], |c| &c.a, scale);
-    if m < 2 || m % 2 == 1 {
-        return None;
+    if m < 2 {
+        return Ok(None); // touching at a junction, found from both arcs
+    }
+    if m % 2 == 1 {
+        return Err(UnpairedCrossings);
     }
     let cr = &cr[..m];
     // Entries and exits must alternate along A; rotate so that cr[0] is an entry.
-    let first_entry = cr.iter().position(|c| c.entering)?;
+    let first_entry = cr
+        .iter()
+        .position(|c| c.entering)
+        .ok_or(UnpairedCrossings)?;
     let at = |k: usize| &cr[(first_entry + k) % m];
     for k in 0..m {
         if at(k).entering != (k % 2 == 0) {
-            return None;
+            return Err(UnpairedCrossings);
         }
     }
     // Area-gradient normal ℓn = Σ rperp(exit − entry) over the A pieces.
@@ -168,7 +208,7 @@ fn overlap(a: &[WorldArc], b: &[WorldArc], mask_a: u64, mask_b: u64) -> Option<C
     }
     let chord = ln.norm();
     if chord <= 1e-14 * scale {
-        return None;
+        return Ok(None); // a grazing contact
     }
     let normal = ln / chord;
     // B order of the crossings, to find where each B piece ends.
@@ -190,21 +230,24 @@ fn overlap(a: &[WorldArc], b: &[WorldArc], mask_a: u64, mask_b: u64) -> Option<C
         region.walk(a, entry.a, exit.a, true);
         // next crossing after `exit` in B's counter-clockwise order
         let exit_idx = (first_entry + k + 1) % m;
-        let pos = border[..m].iter().position(|&q| q == exit_idx)?;
+        let pos = border[..m]
+            .iter()
+            .position(|&q| q == exit_idx)
+            .ok_or(UnpairedCrossings)?;
         let next = &cr[border[(pos + 1) % m]];
         if !next.entering {
-            return None;
+            return Err(UnpairedCrossings);
         }
         region.walk(b, exit.b, next.b, false);
     }
     if region.overflow {
-        return None;
+        return Err(RegionOverflow);
     }
     let (area, point) = region.finish();
     if !(area > 0.0) {
-        return None;
+        return Ok(None); // an overlap too thin to have an area in floating point
     }
-    Some(ContactGeometry {
+    Ok(Some(ContactGeometry {
         area,
         chord,
         normal,
@@ -213,7 +256,7 @@ fn overlap(a: &[WorldArc], b: &[WorldArc], mask_a: u64, mask_b: u64) -> Option<C
         p1,
         p2: at(1).a.p,
         crossings: m as u8,
-    })
+    }))
 }
 
 /// Fast path for two discs (centres `ca`, `cb`, radii `ra`, `rb`). With `with_area = false`

@@ -84,6 +84,27 @@ pub enum SetupError {
         /// width and height of the usable region (m)
         have: [f64; 2],
     },
+    /// The tilted specimen rectangle does not fit under the pack's local free surface.
+    #[error(
+        "a {:.1} × {:.1} mm specimen tilted by {:.1}° spans {:.1} × {:.1} mm of the master pack{}{}; more particles, a wider container or a smaller margin would help",
+        .width * 1e3, .height * 1e3, .tilt.to_degrees(), .need[0] * 1e3, .need[1] * 1e3,
+        if .need[0] > *.have_width { format!(", wider than the {:.1} mm between the walls' margins", .have_width * 1e3) } else { String::new() },
+        if *.short > 0.0 { format!(", and the free surface is {:.1} mm too low for it (margins included)", .short * 1e3) } else { String::new() }
+    )]
+    DoesNotFitSurface {
+        /// specimen width W0 (m)
+        width: f64,
+        /// specimen height H0 (m)
+        height: f64,
+        /// tilting angle δ (rad)
+        tilt: f64,
+        /// width and height the rotated rectangle spans (m)
+        need: [f64; 2],
+        /// width between the walls' margins (m)
+        have_width: f64,
+        /// how much higher the surface would have to be (m; 0 if only the width is short)
+        short: f64,
+    },
     /// Nothing was left inside the trimmed rectangle.
     #[error("the trimmed region holds no particles")]
     EmptyTrim,

@@ -19,6 +19,15 @@
 //! less than σ3. The pack counts as **settled** when the kinetic energy per particle is below
 //! `settle_kinetic_ratio` × m̄ g d̄ and the unbalanced-force ratio below
 //! `settle_unbalanced_ratio` (local damping `settle_damping` acts once all particles are in).
+//!
+//! **Stiffening at rest** (`stiffen_to`): a pack settled with soft contacts carries its weight
+//! on overlaps 1/`stiffness_scale`^(2/3) times deeper than the test's law would need; trimmed and
+//! handed to the test's law as they are, its contacts would start with about 1/`stiffness_scale`
+//! times the self-weight forces (≈ 1 MPa against σ3 = 200 kPa) and the specimen would burst. So
+//! once settled, the stiffness is raised geometrically, k(t) = k_test s0^(1 − t/T) over the time
+//! T, with the time step following it (Δt ∝ 1/√k) and the settling damping on; the overlaps shrink
+//! under constant weight, and the pack settles again at the test's stiffness. Its contacts then
+//! carry the self-weight stresses, whatever the pouring stiffness was (docs/theory.md §6.1).
 
 use super::mix::ParticleMix;
 use super::SetupError;
@@ -66,6 +75,22 @@ pub struct PluviationParams {
     pub check_every: u64,
     /// Seed of the mix order, positions and orientations.
     pub seed: u64,
+    /// Bring the settled pack to the test's stiffness at rest (None: keep the pouring law).
+    #[serde(default)]
+    pub stiffen_to: Option<Stiffening>,
+}
+
+/// Raising a settled pack's contact stiffness to the test's at rest (see the module doc).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stiffening {
+    /// The test's law (full stiffness).
+    pub law: LawSpec,
+    /// Stiffness of the pouring law relative to `law` (s0 < 1).
+    pub from_scale: f64,
+    /// Viscous damping ratio ζ kept while stiffening and settling again (the pouring's).
+    pub damping_ratio: f64,
+    /// Duration T of the geometric ramp (s).
+    pub duration: f64,
 }
 
 /// Where a pluviation is.
@@ -76,6 +101,8 @@ pub enum PluviationPhase {
     Raining,
     /// All particles are in; waiting for the settling criterion.
     Settling,
+    /// Settled; the contact stiffness is being raised to the test's (then settling again).
+    Stiffening,
     /// Settled (or gave up at `max_time`: see `settled`).
     Done,
 }
@@ -101,6 +128,16 @@ pub struct Pluviation {
     pub settled: bool,
     /// Kinetic-energy limit of the settling criterion (J/m).
     pub kinetic_limit: f64,
+    /// Start of the stiffening ramp (s), once it has begun.
+    #[serde(default)]
+    pub stiffening_start: Option<f64>,
+    /// Stiffness scale of the law the world runs with now, relative to the test's law (set at
+    /// each check of the stiffening; 1 once stiffened).
+    #[serde(default)]
+    pub stiffness_scale: Option<f64>,
+    /// Time step at the test's stiffness (s): β × the critical one.
+    #[serde(default)]
+    pub stiff_time_step: f64,
 }
 
 /// A [`Pluviation`] with the density (kg/m³) of the grains it pours: its [`super::Stage`].
@@ -128,10 +165,14 @@ impl super::Stage for Pouring {
         } else {
             0.05
         };
+        let stiffening = match (p.phase, p.stiffness_scale) {
+            (PluviationPhase::Stiffening, Some(s)) => format!(", stiffening: k = {s:.3} k_test"),
+            _ => String::new(),
+        };
         super::Progress {
             fraction: 0.95 * p.progress() + settling,
             message: format!(
-                "{} / {} in, t = {:.3} s, KE = {:.1e} J/m",
+                "{} / {} in, t = {:.3} s, KE = {:.1e} J/m{stiffening}",
                 p.inserted,
                 p.params.count,
                 world.time,
@@ -183,6 +224,7 @@ impl Pluviation {
             skin,
             max_overlap_ratio: 0.5,
             damping_frame: Default::default(),
+            ..WorldParams::default()
         };
         let mean_mass = mix.mean_area()? * mix.density;
         let mean_size = mix.mean_size()?;
@@ -195,6 +237,20 @@ impl Pluviation {
             p.wall_friction,
         ));
         world.params.dt = time_step_safety * mix.critical_time_step(law)?;
+        let stiff_time_step = match &p.stiffen_to {
+            Some(st) => {
+                if !(st.from_scale > 0.0 && st.from_scale <= 1.0) {
+                    return Err(SetupError::Parameter(crate::param::InvalidParameter {
+                        name: "stiffening scale".into(),
+                        rule: "in (0, 1]",
+                        value: st.from_scale,
+                    }));
+                }
+                crate::param::positive("pack.stiffening_time_s", st.duration)?;
+                time_step_safety * mix.critical_time_step(&st.law)?
+            }
+            None => 0.0,
+        };
         let kinetic_limit = p.settle_kinetic_ratio * mean_mass * GRAVITY * mean_size;
         Ok((
             Pluviation {
@@ -207,6 +263,9 @@ impl Pluviation {
                 phase: PluviationPhase::Raining,
                 settled: false,
                 kinetic_limit,
+                stiffening_start: None,
+                stiffness_scale: None,
+                stiff_time_step,
             },
             world,
         ))
@@ -257,8 +316,21 @@ impl Pluviation {
                     && world.kinetic_energy() < self.kinetic_limit * n
                     && world.unbalanced_force_ratio() < self.params.settle_unbalanced_ratio
                 {
-                    self.settled = true;
+                    if self.params.stiffen_to.is_some() && self.stiffening_start.is_none() {
+                        self.phase = PluviationPhase::Stiffening;
+                        self.stiffening_start = Some(world.time);
+                        self.stiffen(world);
+                    } else {
+                        self.settled = true;
+                        self.phase = PluviationPhase::Done;
+                    }
+                } else if world.time > self.params.max_time {
                     self.phase = PluviationPhase::Done;
+                }
+            }
+            PluviationPhase::Stiffening => {
+                if self.stiffen(world) {
+                    self.phase = PluviationPhase::Settling;
                 } else if world.time > self.params.max_time {
                     self.phase = PluviationPhase::Done;
                 }
@@ -268,6 +340,33 @@ impl Pluviation {
         if self.phase == PluviationPhase::Raining && world.time > self.params.max_time {
             self.phase = PluviationPhase::Done;
         }
+    }
+
+    /// One step of the stiffening ramp: set the law and time step of the time now. True once
+    /// the test's stiffness is reached.
+    fn stiffen(&mut self, world: &mut World) -> bool {
+        let (Some(st), Some(t0)) = (&self.params.stiffen_to, self.stiffening_start) else {
+            return true;
+        };
+        let f = ((world.time - t0) / st.duration).clamp(0.0, 1.0);
+        let scale = if f >= 1.0 {
+            1.0
+        } else {
+            st.from_scale.powf(1.0 - f)
+        };
+        let law = st.law.scaled(scale, Some(st.damping_ratio));
+        world.set_law(law.build().expect("checked at the start"));
+        world.params.dt = self.stiff_time_step / scale.sqrt();
+        self.stiffness_scale = Some(scale);
+        f >= 1.0
+    }
+
+    /// The law the world runs with now: the pouring law, or the stiffening's at its present
+    /// scale (`None` before any stiffening: the caller's pouring law).
+    pub fn law_now(&self) -> Option<LawSpec> {
+        let st = self.params.stiffen_to.as_ref()?;
+        let scale = self.stiffness_scale?;
+        Some(st.law.scaled(scale, Some(st.damping_ratio)))
     }
 
     fn block_interval(&self) -> f64 {

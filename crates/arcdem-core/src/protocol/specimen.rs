@@ -42,20 +42,115 @@ impl Rect {
     }
 }
 
+/// The free surface of a pack in a container of width `width`, column by column: each column
+/// (two largest particle sizes wide) has the highest particle top in it (m).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FreeSurface {
+    /// Container width (m).
+    pub width: f64,
+    /// Highest particle top of each column (m), left to right.
+    pub tops: Vec<f64>,
+}
+
+impl FreeSurface {
+    /// The free surface of `pack`.
+    pub fn of(pack: &World, width: f64) -> FreeSurface {
+        let dmax = (0..pack.particles.len())
+            .map(|i| 2.0 * pack.bounding_radius(i))
+            .fold(0.0, f64::max);
+        let col = (2.0 * dmax).max(1e-9);
+        let ncol = ((width / col).floor() as usize).max(1);
+        let mut tops = vec![0.0f64; ncol];
+        for (i, q) in pack.particles.pos.iter().enumerate() {
+            let k = ((q.x / width * ncol as f64).floor().max(0.0) as usize).min(ncol - 1);
+            tops[k] = tops[k].max(q.y + pack.bounding_radius(i));
+        }
+        FreeSurface { width, tops }
+    }
+
+    /// A flat surface at `height` (for estimates before a pack exists).
+    pub fn flat(width: f64, height: f64) -> FreeSurface {
+        FreeSurface {
+            width,
+            tops: vec![height],
+        }
+    }
+
+    /// The lowest point of the surface (m).
+    pub fn lowest(&self) -> f64 {
+        self.tops.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The local height of the surface at `x` (m): the lowest top of the column holding `x`
+    /// and its two neighbours, so a grain sticking out of one column does not count.
+    pub fn height_at(&self, x: f64) -> f64 {
+        let n = self.tops.len();
+        let k = ((x / self.width * n as f64).floor().max(0.0) as usize).min(n - 1);
+        self.tops[k.saturating_sub(1)..(k + 2).min(n)]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
 /// The lowest point of the free surface of a pack in a container of width `width`: the
 /// minimum over columns (two largest particle sizes wide) of the highest particle top (m).
 pub fn free_surface(pack: &World, width: f64) -> f64 {
-    let dmax = (0..pack.particles.len())
-        .map(|i| 2.0 * pack.bounding_radius(i))
-        .fold(0.0, f64::max);
-    let col = (2.0 * dmax).max(1e-9);
-    let ncol = ((width / col).floor() as usize).max(1);
-    let mut top = vec![0.0f64; ncol];
-    for (i, q) in pack.particles.pos.iter().enumerate() {
-        let k = ((q.x / width * ncol as f64).floor().max(0.0) as usize).min(ncol - 1);
-        top[k] = top[k].max(q.y + pack.bounding_radius(i));
+    FreeSurface::of(pack, width).lowest()
+}
+
+/// Where to cut the W0 × H0 rectangle tilted by δ (`trim`) out of a pack with free surface
+/// `surface` (in the pack's frame, m): horizontally at the container's centre, vertically in the
+/// middle of the heights at which every point of the rotated rectangle stays `margin` inside
+/// the walls and the floor and below the **local** height of the free surface
+/// ([`FreeSurface::height_at`]). A rectangle that cannot fit is refused with what is missing.
+pub fn place(surface: &FreeSurface, margin: f64, trim: &Trim) -> Result<Vec2, SetupError> {
+    let (w0, h0, tilt) = (trim.width, trim.height, trim.tilt);
+    // the rectangle's outline, relative to its centre, in the pack's frame
+    let k = 64;
+    let corners = [
+        Vec2::new(-0.5 * w0, -0.5 * h0),
+        Vec2::new(0.5 * w0, -0.5 * h0),
+        Vec2::new(0.5 * w0, 0.5 * h0),
+        Vec2::new(-0.5 * w0, 0.5 * h0),
+    ];
+    let outline: Vec<Vec2> = (0..4)
+        .flat_map(|e| {
+            let (a, b) = (corners[e], corners[(e + 1) % 4]);
+            (0..k).map(move |j| (a + (b - a) * (j as f64 / k as f64)).rotate(-tilt))
+        })
+        .collect();
+    let (lo_x, hi_x) = outline
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+            (l.min(q.x), h.max(q.x))
+        });
+    let (lo_y, hi_y) = outline
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+            (l.min(q.y), h.max(q.y))
+        });
+    let cx = 0.5 * surface.width;
+    let (need_w, need_h) = (hi_x - lo_x, hi_y - lo_y);
+    let have_w = surface.width - 2.0 * margin;
+    // lowest centre: the rectangle's bottom `margin` above the floor; highest: every outline
+    // point `margin` below the local surface
+    let y_min = margin - lo_y;
+    let y_max = outline
+        .iter()
+        .map(|q| surface.height_at(cx + q.x) - margin - q.y)
+        .fold(f64::INFINITY, f64::min);
+    if need_w > have_w || y_max < y_min {
+        return Err(SetupError::DoesNotFitSurface {
+            width: w0,
+            height: h0,
+            tilt,
+            need: [need_w, need_h],
+            have_width: have_w,
+            short: (y_min - y_max).max(0.0),
+        });
     }
-    top.into_iter().fold(f64::INFINITY, f64::min)
+    Ok(Vec2::new(cx, 0.5 * (y_min + y_max)))
 }
 
 /// The usable region of a pack: `margin` inside the walls and floor, below the free surface.
@@ -100,11 +195,11 @@ pub struct Trim {
     pub wall_friction: f64,
 }
 
-/// Tilt the pack by δ and trim a W0 × H0 specimen out of `region`, into a new world with the
-/// given law and parameters and four fixed walls.
+/// Tilt the pack by δ about `centre` (from [`place`]) and trim the W0 × H0 specimen centred
+/// there, into a new world with the given law and parameters and four fixed walls.
 pub fn tilt_and_trim(
     pack: &World,
-    region: &Rect,
+    centre: Vec2,
     trim: &Trim,
     law: Box<dyn ContactLaw>,
     params: WorldParams,
@@ -115,8 +210,7 @@ pub fn tilt_and_trim(
         height,
         wall_friction,
     } = *trim;
-    check_fits(region, tilt, width, height)?;
-    let c = region.centre();
+    let c = centre;
     let half = Vec2::new(0.5 * width, 0.5 * height);
     let mut w = World::new(pack.shapes.clone(), law, params);
     let p = &pack.particles;

@@ -3,6 +3,24 @@
 use super::{World, MIN_CHUNK};
 use rayon::prelude::*;
 
+/// The other side of a contact: a particle or a wall.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Contactee {
+    /// Particle id.
+    Particle(usize),
+    /// Wall index.
+    Wall(usize),
+}
+
+impl std::fmt::Display for Contactee {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Contactee::Particle(j) => write!(f, "particle {j}"),
+            Contactee::Wall(w) => write!(f, "wall {w}"),
+        }
+    }
+}
+
 /// A run that has to stop: the message names the step and the particle or wall.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum SimError {
@@ -25,6 +43,21 @@ pub enum SimError {
         particle: usize,
         /// wall index
         wall: usize,
+    },
+    /// More contact geometries failed (an overlap whose outline crossings could not be paired
+    /// or held: the contact carried no force that step) than the world allows.
+    #[error("step {step}: {count} contact geometries have failed in this run (allowed: {allowed}), the latest between particle {particle} and {other}; the contact forces are no longer trustworthy")]
+    GeometryFailures {
+        /// step index
+        step: u64,
+        /// failures so far
+        count: u64,
+        /// the bound ([`crate::WorldParams::max_geometry_failures`])
+        allowed: u64,
+        /// a particle of a failed contact of this step
+        particle: usize,
+        /// the other side of it
+        other: Contactee,
     },
     /// An overlap grew beyond the allowed fraction of the smaller particle's half-width.
     #[error("step {step}: runaway overlap {ratio:.3} × half-width at particle {particle} (time step too large or stiffness too low?)")]
@@ -82,6 +115,17 @@ impl World {
                 wall: w,
             });
         }
+        if self.geometry_failures > self.params.max_geometry_failures {
+            if let Some((particle, other)) = self.first_failure_now {
+                return Err(SimError::GeometryFailures {
+                    step,
+                    count: self.geometry_failures,
+                    allowed: self.params.max_geometry_failures,
+                    particle,
+                    other,
+                });
+            }
+        }
         if self.max_depth_ratio.0 > self.params.max_overlap_ratio {
             return Err(SimError::RunawayOverlap {
                 step,
@@ -90,5 +134,53 @@ impl World {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::law::LawSpec;
+    use crate::shape::Polyarc;
+    use crate::{Vec2, WorldParams};
+
+    #[test]
+    fn too_many_failed_geometries_stop_the_run_naming_the_pair_and_step() {
+        let params = WorldParams {
+            max_geometry_failures: 3,
+            ..Default::default()
+        };
+        let mut w = World::new(
+            vec![Polyarc::disc(1e-3).unwrap()],
+            LawSpec::default().build().unwrap(),
+            params,
+        );
+        w.add_particle(0, Vec2::ZERO, 0.0, 7800.0);
+        w.add_particle(0, Vec2::new(0.01, 0.0), 0.0, 7800.0);
+        w.step().unwrap();
+        assert_eq!(w.geometry_failures(), 0, "a healthy step loses nothing");
+        // three failures are allowed; the fourth, in step 2, stops the run
+        w.geometry_failures = 3;
+        w.first_failure_now = Some((0, Contactee::Particle(1)));
+        w.check_state().unwrap();
+        w.geometry_failures = 4;
+        let e = w.check_state().unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SimError::GeometryFailures {
+                    count: 4,
+                    particle: 0,
+                    other: Contactee::Particle(1),
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.contains("step 1") && msg.contains("particle 0 and particle 1"),
+            "{msg}"
+        );
     }
 }

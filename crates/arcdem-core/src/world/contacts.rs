@@ -30,11 +30,17 @@ pub struct ContactRecord {
     pub depth: f64,
     /// Coulomb limit reached.
     pub sliding: bool,
+    /// The pair overlapped but its geometry could not be built
+    /// ([`crate::narrow_phase::GeometryFailure`]): no force this step.
+    pub failed: bool,
 }
 
 /// The state of one particle–wall contact after a step (indexed particle × wall).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct WallContact {
+    pub(crate) failed: bool,
+    /// Penetration depth over the particle's smallest half-width (the runaway check).
+    pub(crate) depth_ratio: f64,
     pub(crate) active: bool,
     pub(crate) force_on_particle: Vec2,
     pub(crate) torque_on_particle: f64,
@@ -97,7 +103,8 @@ impl World {
         let disc_fast = !law.needs_area();
         // each pair writes its own record and history slot; the worst depth ratio is a max,
         // which does not depend on the order of reduction (ties go to the lower pair slot)
-        let worst = contacts
+        // (worst ratio, its slot, failed geometries, the first failed slot)
+        let (worst_ratio, worst_slot, failed, first_failed) = contacts
             .par_iter_mut()
             .zip(history.par_iter_mut())
             .zip(pairs.par_iter())
@@ -106,22 +113,30 @@ impl World {
             .map(|(k, ((rec, hist), pr))| {
                 let (r, h, ratio) =
                     this.pair_contact(pr[0] as usize, pr[1] as usize, *hist, law, disc_fast);
+                let failed = r.failed;
                 *rec = r;
                 *hist = h;
-                (ratio, k)
+                (ratio, k, failed as u64, if failed { k } else { usize::MAX })
             })
             .reduce(
-                || (0.0, usize::MAX),
+                || (0.0, usize::MAX, 0, usize::MAX),
                 |x, y| {
-                    if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
-                        y
+                    let worst = if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
+                        (y.0, y.1)
                     } else {
-                        x
-                    }
+                        (x.0, x.1)
+                    };
+                    (worst.0, worst.1, x.2 + y.2, x.3.min(y.3))
                 },
             );
+        let worst = (worst_ratio, worst_slot);
         self.contacts = contacts;
         self.history = history;
+        self.failures_now = failed;
+        self.first_failure_now = (first_failed != usize::MAX).then(|| {
+            let [a, b] = self.neighbours.pairs[first_failed];
+            (a as usize, super::checks::Contactee::Particle(b as usize))
+        });
         self.max_depth_ratio = if worst.1 == usize::MAX || worst.0 <= 0.0 {
             (0.0, 0)
         } else {
@@ -129,7 +144,8 @@ impl World {
         };
     }
 
-    /// One pair: geometry, relative motion, law. Returns (record, new history, depth ratio).
+    /// Every particle × wall contact (in parallel, one slot each), then each wall's resultant
+    /// force, stiffness sums and contact count, summed in particle order.
     pub(super) fn wall_contacts(&mut self) {
         let n = self.particles.len();
         let nw = self.walls.len();
@@ -164,6 +180,18 @@ impl World {
                     kt += wc.kt;
                     cn += wc.cn;
                     c += 1;
+                }
+            }
+            for i in 0..n {
+                let wc = &self.wall_contacts[i * nw + w];
+                if wc.depth_ratio > self.max_depth_ratio.0 {
+                    self.max_depth_ratio = (wc.depth_ratio, i);
+                }
+                if self.wall_contacts[i * nw + w].failed {
+                    self.failures_now += 1;
+                    if self.first_failure_now.is_none() {
+                        self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));
+                    }
                 }
             }
             let wall = &mut self.walls[w];

@@ -8,6 +8,9 @@ impl World {
     /// Critical time step Δt_c = min over particles of min(√(m/k), √(I/(k R_b²))), with k the
     /// law's tangent stiffness between the particle's two flattest arcs overlapping by
     /// `reference_overlap` × its half-width (docs/theory.md §2.3). Multiply by a safety factor β.
+    /// Wall contacts are √2 stiffer at the same depth but act on the full mass instead of the
+    /// pair's reduced one, so their ω Δt is below a pair's (0.30 against 0.35 at β = 0.25):
+    /// the pair estimate covers them (derived in docs/theory.md §2.3).
     pub fn critical_time_step(&self, reference_overlap: f64) -> f64 {
         let p = &self.particles;
         (0..p.len())
@@ -92,30 +95,62 @@ impl World {
         self.walls.iter().map(|w| -w.force.dot(w.velocity)).sum()
     }
 
-    /// A hash of the full dynamic state (positions, angles, velocities, spins, wall positions),
-    /// bit for bit: equal hashes mean identical states.
+    /// A hash of the full continuation state, bit for bit: positions, angles, velocities and
+    /// spins of the particles; the tangential springs of the particle pairs (in pair order) and
+    /// of the particle–wall contacts; the walls' positions, velocities and the servos' learned
+    /// feed-forward speeds; time, step and the failed-geometry count. Equal hashes mean states
+    /// that continue identically.
     pub fn state_hash(&self) -> u64 {
         let mut h: u64 = 0xcbf29ce484222325;
-        let mut eat = |x: f64| {
-            for b in x.to_bits().to_le_bytes() {
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
                 h ^= b as u64;
                 h = h.wrapping_mul(0x100000001b3);
             }
         };
         let p = &self.particles;
         for i in 0..p.len() {
-            eat(p.pos[i].x);
-            eat(p.pos[i].y);
-            eat(p.angle[i]);
-            eat(p.vel[i].x);
-            eat(p.vel[i].y);
-            eat(p.omega[i]);
+            for x in [
+                p.pos[i].x, p.pos[i].y, p.angle[i], p.vel[i].x, p.vel[i].y, p.omega[i],
+            ] {
+                eat(x.to_bits());
+            }
+        }
+        for (pr, &s) in self.neighbours.pairs.iter().zip(&self.history) {
+            if s != 0.0 {
+                eat(((pr[0] as u64) << 32) | pr[1] as u64);
+                eat(s.to_bits());
+            }
+        }
+        for (k, &s) in self.wall_history.iter().enumerate() {
+            if s != 0.0 {
+                eat(k as u64);
+                eat(s.to_bits());
+            }
         }
         for w in &self.walls {
-            eat(w.point.x);
-            eat(w.point.y);
+            for x in [
+                w.point.x,
+                w.point.y,
+                w.velocity.x,
+                w.velocity.y,
+                w.normal_feed_forward,
+                w.tangential_feed_forward,
+            ] {
+                eat(x.to_bits());
+            }
         }
+        eat(self.time.to_bits());
+        eat(self.step_index);
+        eat(self.geometry_failures);
         h
+    }
+
+    /// Contact geometries that failed in this world's life (an overlap whose outline crossings
+    /// could not be paired or held: that contact carried no force for that step). Zero in a
+    /// healthy run; a saved state keeps the count.
+    pub fn geometry_failures(&self) -> u64 {
+        self.geometry_failures
     }
 
     /// Bounding radius of particle i (m).

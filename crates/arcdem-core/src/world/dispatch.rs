@@ -6,7 +6,7 @@ use super::contacts::{ContactRecord, WallContact};
 use super::World;
 use crate::contact::law::{ContactLaw, PairMotion};
 use crate::narrow_phase::{
-    disc_disc, disc_wall, polyarc_polyarc_near, polyarc_wall, ContactGeometry,
+    disc_disc, disc_wall, polyarc_polyarc_near_checked, polyarc_wall_checked, ContactGeometry,
 };
 
 impl World {
@@ -38,14 +38,24 @@ impl World {
                 !disc_fast,
             )
         } else {
-            polyarc_polyarc_near(
+            match polyarc_polyarc_near_checked(
                 self.arcs_of(a),
                 p.pos[a],
                 self.particles.bounding[a],
                 self.arcs_of(b),
                 p.pos[b],
                 self.particles.bounding[b],
-            )
+            ) {
+                Ok(g) => g,
+                Err(_) => {
+                    let lost = ContactRecord {
+                        failed: true,
+                        ..Default::default()
+                    };
+                    // no force this step; the spring is kept for the next
+                    return (lost, hist, 0.0);
+                }
+            }
         };
         let Some(g) = geom else {
             return (ContactRecord::default(), 0.0, 0.0);
@@ -77,12 +87,15 @@ impl World {
                 normal_stiffness: f.normal_stiffness,
                 depth: g.depth,
                 sliding: f.sliding,
+                failed: false,
             },
             f.history,
             ratio,
         )
     }
 
+    /// Particle `i` against wall `w`: geometry (disc or polyarc), relative motion, law.
+    /// Returns (contact, new tangential history).
     pub(super) fn wall_contact(&self, i: usize, w: usize, hist: f64) -> (WallContact, f64) {
         let wall = &self.walls[w];
         let p = &self.particles;
@@ -98,7 +111,16 @@ impl World {
                 self.law.needs_area(),
             )
         } else {
-            polyarc_wall(self.arcs_of(i), wall.point, wall.normal)
+            match polyarc_wall_checked(self.arcs_of(i), wall.point, wall.normal) {
+                Ok(g) => g,
+                Err(_) => {
+                    let lost = WallContact {
+                        failed: true,
+                        ..Default::default()
+                    };
+                    return (lost, hist);
+                }
+            }
         };
         let Some(g) = g else {
             return (WallContact::default(), 0.0);
@@ -125,6 +147,8 @@ impl World {
                 kn: f.normal_stiffness,
                 kt: f.tangential_stiffness,
                 cn: f.normal_damping,
+                failed: false,
+                depth_ratio: g.depth / p.half_width[i],
             },
             f.history,
         )

@@ -16,7 +16,7 @@ mod dispatch;
 pub mod particles;
 pub mod state;
 
-pub use checks::SimError;
+pub use checks::{Contactee, SimError};
 pub use contacts::ContactRecord;
 pub use particles::{ParticleState, Particles};
 pub use state::{StateError, WallHistory, WorldState};
@@ -52,11 +52,20 @@ pub struct WorldParams {
     pub friction: f64,
     /// Verlet skin (m).
     pub skin: f64,
-    /// Stop with [`SimError::RunawayOverlap`] beyond this depth / half-width.
+    /// Stop with [`SimError::RunawayOverlap`] beyond this depth / half-width (particle–particle
+    /// and particle–wall contacts).
     pub max_overlap_ratio: f64,
     /// Local damping acts on the velocity relative to this field (zero = absolute velocities).
     #[serde(default)]
     pub damping_frame: VelocityField,
+    /// Stop with [`SimError::GeometryFailures`] once more contact geometries than this have
+    /// failed in the world's life (each failure drops one contact's force for one step).
+    #[serde(default = "default_max_geometry_failures")]
+    pub max_geometry_failures: u64,
+}
+
+fn default_max_geometry_failures() -> u64 {
+    100
 }
 
 /// An affine velocity field v(x) = v0 + L (x − x0) (m/s): the mean deformation of a specimen,
@@ -94,6 +103,7 @@ impl Default for WorldParams {
             skin: 1e-4,
             max_overlap_ratio: 0.5,
             damping_frame: VelocityField::default(),
+            max_geometry_failures: default_max_geometry_failures(),
         }
     }
 }
@@ -126,6 +136,11 @@ pub struct World {
     arcs: Vec<WorldArc>,
     arc_stride: usize,
     max_depth_ratio: (f64, usize),
+    /// Contact geometries that failed so far (see [`World::geometry_failures`]).
+    geometry_failures: u64,
+    /// Failed geometries of the last step, and the first of them.
+    failures_now: u64,
+    first_failure_now: Option<(usize, Contactee)>,
 }
 
 impl World {
@@ -150,6 +165,9 @@ impl World {
             arcs: Vec::new(),
             arc_stride,
             max_depth_ratio: (0.0, 0),
+            geometry_failures: 0,
+            failures_now: 0,
+            first_failure_now: None,
         }
     }
 
@@ -196,7 +214,10 @@ impl World {
         row.bounding = s.bounding_radius();
         row.half_width = s.min_half_width();
         self.particles.push(row);
-        self.neighbours = VerletList::new(self.params.skin); // force a rebuild
+        // The neighbour list is rebuilt at the next step (it was built for fewer particles);
+        // its pairs and their tangential springs are kept, so the rebuild carries the springs
+        // of the pairs that persist (the list used to be replaced here, which wiped the static
+        // friction of a whole deposit at every curtain of a pluviation).
         self.particles.len() - 1
     }
 
@@ -223,6 +244,7 @@ impl World {
         self.update_neighbours(); // Verlet list, rebuilt when a particle moved > skin/2
         self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
         self.wall_contacts(); // narrow phase + contact law, per particle and wall
+        self.geometry_failures += self.failures_now; // overlaps whose geometry failed
         self.sum_forces(); // contacts + walls + gravity + external loads, per particle
         self.integrate(); // local damping, then central differences
         self.move_walls(); // servo control and prescribed wall motion

@@ -1,9 +1,11 @@
 //! Particle storage: the struct of arrays [`Particles`] and its saved form [`ParticleState`].
 //!
-//! The per-particle arrays are listed **once**, in the `particle_arrays!` invocation below; the
-//! struct, [`Particles::push`], [`Particles::retain_indices`] and the length check all come from
-//! that list, so a new per-particle quantity is added in one place (and, if it is part of the
-//! continuation state, in [`ParticleState`] and its two conversions, which sit next to it).
+//! The live per-particle arrays are listed **once**, in the `particle_arrays!` invocation below:
+//! the struct, its row type, `push`, `retain_indices` and the length list all come from it, so a
+//! new per-particle quantity is added in one place. If it is also part of the continuation
+//! state, it goes into [`ParticleState`] and its conversions `saved`, `row` and
+//! `ParticleState::lengths`, all in this file, and the round-trip test below checks that every
+//! saved field comes back.
 
 use crate::math::Vec2;
 use serde::{Deserialize, Serialize};
@@ -41,7 +43,8 @@ macro_rules! particle_arrays {
             }
 
             /// The length of every array, by name (all equal in a consistent state).
-            pub fn lengths(&self) -> Vec<(&'static str, usize)> {
+            #[allow(dead_code)]
+            pub(crate) fn lengths(&self) -> Vec<(&'static str, usize)> {
                 vec![$( (stringify!($name), self.$name.len()), )*]
             }
         }

@@ -30,6 +30,9 @@ pub struct WorldState {
     pub pair_history: Vec<f64>,
     /// Non-zero particle–wall tangential springs.
     pub wall_history: Vec<WallHistory>,
+    /// Contact geometries that failed so far ([`World::geometry_failures`]).
+    #[serde(default)]
+    pub geometry_failures: u64,
 }
 
 /// One particle–wall tangential spring of a [`WorldState`].
@@ -118,6 +121,7 @@ impl World {
             pairs,
             pair_history,
             wall_history,
+            geometry_failures: self.geometry_failures,
         }
     }
 
@@ -165,6 +169,7 @@ impl World {
         w.neighbours = VerletList::new(s.params.skin);
         w.neighbours.pairs = s.pairs.clone();
         w.history = s.pair_history.clone();
+        w.geometry_failures = s.geometry_failures;
         let nw = w.walls.len();
         w.wall_history = vec![0.0; n * nw];
         for h in &s.wall_history {

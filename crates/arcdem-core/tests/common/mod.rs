@@ -50,6 +50,7 @@ pub fn pluviation_params(count: usize, container_width: f64) -> PluviationParams
         max_time: 5.0,
         check_every: 100,
         seed: 1,
+        stiffen_to: None,
     }
 }
 

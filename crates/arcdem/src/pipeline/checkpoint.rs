@@ -50,6 +50,11 @@ pub trait PipelineStage: arcdem_core::protocol::Stage {
     const ACTION: &'static str;
     /// The checkpoint form of the stage now.
     fn snapshot(&self) -> StageState;
+    /// The law the world runs with now, when the stage changes it (a pack being stiffened);
+    /// None: the law the stage was started with.
+    fn law_now(&self) -> Option<LawSpec> {
+        None
+    }
 }
 
 impl PipelineStage for Pouring {
@@ -59,6 +64,9 @@ impl PipelineStage for Pouring {
         StageState::Pack {
             pluviation: self.pluviation.clone(),
         }
+    }
+    fn law_now(&self) -> Option<LawSpec> {
+        self.pluviation.law_now()
     }
 }
 
@@ -186,6 +194,7 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
                 "pack.settle_unbalanced_ratio",
                 "pack.stiffness_scale",
                 "pack.damping_ratio",
+                "pack.stiffening_time_s",
             ]) || after_pack()
         }
     }

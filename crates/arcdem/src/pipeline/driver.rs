@@ -4,7 +4,7 @@
 
 use super::checkpoint::PipelineStage;
 use super::{Goal, Pipeline};
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Result};
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::World;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -49,7 +49,8 @@ impl Pipeline {
             let mut n = CHUNK;
             if let Some(stop) = self.stop_at_step {
                 if world.step_index >= stop {
-                    self.save_checkpoint(goal, world, stage.snapshot(), law)?;
+                    let law = stage.law_now().unwrap_or_else(|| law.clone());
+                    self.save_checkpoint(goal, world, stage.snapshot(), &law)?;
                     bar.abandon();
                     return Ok(false);
                 }
@@ -72,7 +73,8 @@ impl Pipeline {
             }
             bar.set_message(p.message);
             if last_ckpt.elapsed().as_secs_f64() >= self.cfg.run.checkpoint_interval_s {
-                self.save_checkpoint(goal, world, stage.snapshot(), law)?;
+                let law = stage.law_now().unwrap_or_else(|| law.clone());
+                self.save_checkpoint(goal, world, stage.snapshot(), &law)?;
                 last_ckpt = Instant::now();
             }
         }
@@ -81,7 +83,8 @@ impl Pipeline {
     }
 
     /// A stage that ended without reaching its goal (not settled, not converged): write its
-    /// checkpoint so that `arcdem resume DIR --set …` can go on, then fail with `why`.
+    /// checkpoint so that `arcdem resume DIR --set …` can go on, and return the error `why`
+    /// (or the checkpoint's own error) for the caller to return.
     pub(super) fn give_up<S: PipelineStage>(
         &self,
         goal: Goal,
@@ -89,8 +92,11 @@ impl Pipeline {
         stage: &S,
         law: &LawSpec,
         why: String,
-    ) -> Result<()> {
-        self.save_checkpoint(goal, world, stage.snapshot(), law)?;
-        bail!(why)
+    ) -> anyhow::Error {
+        let law = stage.law_now().unwrap_or_else(|| law.clone());
+        match self.save_checkpoint(goal, world, stage.snapshot(), &law) {
+            Ok(()) => anyhow!(why),
+            Err(e) => e.context(why),
+        }
     }
 }

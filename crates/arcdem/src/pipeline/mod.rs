@@ -11,6 +11,7 @@
 
 mod checkpoint;
 mod driver;
+mod plan;
 mod stages;
 
 pub use crate::report::{PackInfo, SpecimenInfo, Summary, SMOOTHING_WINDOW_STRAIN};
@@ -21,7 +22,7 @@ use crate::output::write_atomic;
 use crate::si;
 use anyhow::{anyhow, bail, Context, Result};
 use arcdem_core::contact::law::LawSpec;
-use arcdem_core::protocol::specimen::{self, Rect};
+use arcdem_core::protocol::specimen;
 use arcdem_core::protocol::{ConsolidationPhase, ParticleMix, PluviationPhase, Pouring};
 use arcdem_core::World;
 use checkpoint::{CheckpointInfo, StageState, CHECKPOINT};
@@ -39,6 +40,32 @@ pub enum Goal {
     Specimen,
     /// The whole biaxial test.
     Run,
+}
+
+/// Every file a run folder can hold but its config and job (a new run removes them first).
+pub const OUTPUT_FILES: [&str; 14] = [
+    CHECKPOINT,
+    "pack.json",
+    "pack_summary.json",
+    "pack.png",
+    "pack_rose.png",
+    "specimen.json",
+    "specimen_summary.json",
+    "specimen.png",
+    "specimen_sizes.png",
+    "specimen_rose.png",
+    "history.csv",
+    "summary.json",
+    "curves.png",
+    "final.png",
+];
+
+/// What a new run starts from.
+#[allow(clippy::large_enum_variant)]
+enum Start {
+    Specimen(World, SpecimenInfo),
+    Pack(World, PackInfo),
+    Pour,
 }
 
 /// How a pipeline ended.
@@ -87,17 +114,13 @@ impl Pipeline {
         self.wall_time + self.clock.elapsed().as_secs_f64()
     }
 
-    /// Checks that need no physics: the specimen must fit the master pack at this δ.
-    pub fn precheck(&self) -> Result<()> {
+    /// The estimated free surface of the pack that `[particles]` and `[container]` would pour
+    /// (flat, at the mean height less one largest grain): the deposit's mean solid fraction is
+    /// 0.84–0.86 (measured: 0.86 for the paper-size pack).
+    fn estimated_surface(&self) -> Result<specimen::FreeSurface> {
         let c = &self.cfg;
-        if !c.specimen.file.is_empty() || !c.pack.file.is_empty() {
-            return Ok(());
-        }
         let area = self.mix.mean_area().map_err(|e| anyhow!("{e}"))?;
         let width = si::mm(c.container.width_mm);
-        // the deposit's mean solid fraction is 0.84–0.86 (measured: 0.86 for the paper-size
-        // pack, whose soft contacts overlap more under its own weight); the lowest point of the
-        // free surface lies about one largest grain below the mean
         let largest = self
             .mix
             .shapes()
@@ -106,41 +129,99 @@ impl Pipeline {
             .map(|s| 2.0 * s.bounding_radius())
             .fold(0.0, f64::max);
         let height = c.particles.count as f64 * area / (0.86 * width) - largest;
-        let m = si::mm(c.specimen.margin_mm);
-        let region = Rect {
-            x0: m,
-            y0: m,
-            x1: width - m,
-            y1: height - m,
+        Ok(specimen::FreeSurface::flat(width, height))
+    }
+
+    /// The specimen must fit the master pack at this δ: the named pack's own free surface, or
+    /// the estimate of the one the config would pour.
+    fn check_fit(&self, pack: Option<(&World, &PackInfo)>) -> Result<()> {
+        let c = &self.cfg;
+        let (surface, what) = match pack {
+            Some((w, info)) => (
+                specimen::FreeSurface::of(w, si::mm(info.container_width_mm)),
+                format!(
+                    "the master pack {} ({} particles in a {:.0} mm container, free surface {:.0}–{:.0} mm)",
+                    c.pack.file,
+                    info.particles,
+                    info.container_width_mm,
+                    1e3 * specimen::FreeSurface::of(w, si::mm(info.container_width_mm)).lowest(),
+                    1e3 * w.particles.pos.iter().map(|q| q.y).fold(0.0, f64::max)
+                ),
+            ),
+            None => {
+                let s = self.estimated_surface()?;
+                let what = format!(
+                    "the master pack (particles.count = {} in a {} mm container makes a pack about {:.0} mm high)",
+                    c.particles.count,
+                    c.container.width_mm,
+                    s.lowest() * 1e3
+                );
+                (s, what)
+            }
         };
-        let t = si::trim(c);
-        specimen::check_fits(&region, t.tilt, t.width, t.height).map_err(|e| {
-            anyhow!(
-                "specimen does not fit the master pack (particles.count = {} in a {} mm container makes a pack about {:.0} mm high): {e}",
-                c.particles.count,
-                c.container.width_mm,
-                height * 1e3
-            )
-        })
+        specimen::place(&surface, si::mm(c.specimen.margin_mm), &si::trim(c))
+            .map(|_| ())
+            .map_err(|e| {
+                anyhow!("specimen does not fit {what} (specimen.width_mm × specimen.height_mm at specimen.tilt_angle_deg, specimen.margin_mm inside the walls and the surface): {e}")
+            })
+    }
+
+    /// What a new run starts from, checked before anything is written: a saved specimen
+    /// (`specimen.file`), a saved master pack (`pack.file`, with the fit of the specimen under
+    /// its free surface), or a pack to pour (the fit under its estimated surface).
+    fn prepare(&self, goal: Goal) -> Result<Start> {
+        let c = &self.cfg;
+        if !c.specimen.file.is_empty() && goal != Goal::Pack {
+            let (w, info) = self
+                .load_specimen(Path::new(&c.specimen.file))
+                .with_context(|| format!("specimen.file = {:?}", c.specimen.file))?;
+            return Ok(Start::Specimen(w, info));
+        }
+        if !c.pack.file.is_empty() {
+            let (w, info) = self
+                .load_pack(Path::new(&c.pack.file))
+                .with_context(|| format!("pack.file = {:?}", c.pack.file))?;
+            if goal != Goal::Pack {
+                self.check_fit(Some((&w, &info)))?;
+            }
+            return Ok(Start::Pack(w, info));
+        }
+        if goal != Goal::Pack {
+            self.check_fit(None)?;
+        }
+        Ok(Start::Pour)
     }
 
     /// Run towards `goal`, resuming from the folder's checkpoint and finished stages if `resume`.
+    /// A new run checks its config and the files it names before it creates or touches the
+    /// run folder: a refused run leaves nothing behind (and a folder it would reuse as it was).
     pub fn execute(&mut self, goal: Goal, resume: bool) -> Result<Outcome> {
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("creating {}", self.out.display()))?;
-        let ckpt_path = self.out.join(CHECKPOINT);
         if !resume {
-            self.precheck()?;
+            let start = self.prepare(goal)?;
+            std::fs::create_dir_all(&self.out)
+                .with_context(|| format!("creating {}", self.out.display()))?;
+            // a new run in an old run's folder leaves none of its results
+            for stale in OUTPUT_FILES {
+                let _ = std::fs::remove_file(self.out.join(stale));
+            }
             self.write_config()?;
             write_atomic(
                 &self.out.join("job.json"),
                 serde_json::to_string_pretty(&serde_json::json!({ "goal": goal }))?.as_bytes(),
             )?;
-            for stale in [CHECKPOINT, "pack.json", "specimen.json"] {
-                let _ = std::fs::remove_file(self.out.join(stale));
-            }
+            self.clock = Instant::now();
+            return match start {
+                Start::Specimen(w, info) => self.after_specimen(goal, Some((w, info))),
+                Start::Pack(w, info) => self.after_pack(goal, Some((w, info))),
+                Start::Pour => {
+                    let (pl, w) = self.start_pluviation()?;
+                    let pack = self.pluviate(goal, w, pl)?;
+                    self.after_pack(goal, pack)
+                }
+            };
         }
-        if resume && !ckpt_path.is_file() {
+        let ckpt_path = self.out.join(CHECKPOINT);
+        if !ckpt_path.is_file() {
             let finished = match goal {
                 Goal::Pack => "pack_summary.json",
                 Goal::Specimen => "specimen_summary.json",
@@ -154,7 +235,7 @@ impl Pipeline {
             }
         }
         let mut pending: Option<(StageState, World)> = None;
-        if resume && ckpt_path.is_file() {
+        if ckpt_path.is_file() {
             let saved: SavedWorld<CheckpointInfo> =
                 SavedWorld::load(&ckpt_path, "arcdem-checkpoint")?;
             self.wall_time = saved.info.wall_time_s;
@@ -173,7 +254,7 @@ impl Pipeline {
         let spec_path = self.out.join("specimen.json");
         let reuse = if !self.cfg.specimen.file.is_empty() {
             Some(PathBuf::from(&self.cfg.specimen.file))
-        } else if resume && spec_path.is_file() && goal != Goal::Pack {
+        } else if spec_path.is_file() && goal != Goal::Pack {
             Some(spec_path)
         } else {
             None
@@ -186,15 +267,13 @@ impl Pipeline {
         let pack_path = self.out.join("pack.json");
         let reuse_pack = if !self.cfg.pack.file.is_empty() {
             Some(PathBuf::from(&self.cfg.pack.file))
-        } else if resume && pack_path.is_file() {
+        } else if pack_path.is_file() {
             Some(pack_path)
         } else {
             None
         };
         let pack = if let Some(path) = reuse_pack {
-            let saved: SavedWorld<PackInfo> = SavedWorld::load(&path, "arcdem-pack")?;
-            self.check_mix(&path, "master pack", &saved.mix)?;
-            Some((saved.world()?, saved.info))
+            Some(self.load_pack(&path)?)
         } else {
             let (pl, w) = self.start_pluviation()?;
             self.pluviate(goal, w, pl)?
@@ -252,10 +331,13 @@ impl Pipeline {
                     if pluviation.phase == PluviationPhase::Done && !pluviation.settled {
                         pluviation.phase = PluviationPhase::Settling;
                     }
-                    // the pouring law may have changed: new stiffness, new time step
-                    let law = si::pack_law(&self.cfg);
-                    world.set_law(law.build().map_err(|e| anyhow!("{e}"))?);
-                    world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&law)?;
+                    // the pouring law may have changed: new stiffness, new time step (a pack
+                    // being stiffened already runs towards the test's law)
+                    if pluviation.stiffening_start.is_none() {
+                        let law = si::pack_law(&self.cfg);
+                        world.set_law(law.build().map_err(|e| anyhow!("{e}"))?);
+                        world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&law)?;
+                    }
                 }
                 let pouring = Pouring {
                     pluviation,
@@ -265,6 +347,13 @@ impl Pipeline {
                 self.after_pack(goal, pack)
             }
         }
+    }
+
+    /// Load a saved master pack, refusing one of other grains.
+    fn load_pack(&self, path: &Path) -> Result<(World, PackInfo)> {
+        let saved: SavedWorld<PackInfo> = SavedWorld::load(path, "arcdem-pack")?;
+        self.check_mix(path, "master pack", &saved.mix)?;
+        Ok((saved.world()?, saved.info))
     }
 
     /// Load a saved specimen, refusing one that the config would half use.

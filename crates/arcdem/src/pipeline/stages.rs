@@ -47,7 +47,7 @@ impl Pipeline {
         }
         let pl = &pouring.pluviation;
         if !pl.settled {
-            self.give_up(
+            return Err(self.give_up(
                 goal,
                 &world,
                 &pouring,
@@ -58,8 +58,10 @@ impl Pipeline {
                     world.kinetic_energy(),
                     world.unbalanced_force_ratio()
                 ),
-            )?;
+            ));
         }
+        // a stiffened pack is saved with the law it ended with
+        let law = pl.law_now().unwrap_or(law);
         let width = pl.params.container_width;
         let surface = specimen::free_surface(&world, width);
         let all: Vec<usize> = (0..world.particles.len()).collect();
@@ -81,6 +83,7 @@ impl Pipeline {
             simulated_time_s: world.time,
             time_step_s: world.params.dt,
             steps: world.step_index,
+            geometry_failures: world.geometry_failures(),
             wall_time_s: self.elapsed(),
             seed: self.cfg.seed,
         };
@@ -96,16 +99,15 @@ impl Pipeline {
         pack_info: &PackInfo,
     ) -> Result<(World, Consolidation)> {
         let c = &self.cfg;
-        let region = specimen::usable_region(
-            pack,
-            si::mm(pack_info.container_width_mm),
-            si::mm(c.specimen.margin_mm),
-        );
+        let surface = specimen::FreeSurface::of(pack, si::mm(pack_info.container_width_mm));
+        let trim = si::trim(c);
+        let centre = specimen::place(&surface, si::mm(c.specimen.margin_mm), &trim)
+            .map_err(|e| anyhow!("specimen: {e}"))?;
         let params = si::specimen_world(c, &self.mix, pack.params.dt)?;
         let mut world = specimen::tilt_and_trim(
             pack,
-            &region,
-            &si::trim(c),
+            centre,
+            &trim,
             self.law.build().map_err(|e| anyhow!("{e}"))?,
             params,
         )
@@ -129,7 +131,7 @@ impl Pipeline {
         }
         let q = cons.equilibrium(&world);
         if !cons.converged {
-            self.give_up(
+            return Err(self.give_up(
                 goal,
                 &world,
                 &cons,
@@ -142,7 +144,7 @@ impl Pipeline {
                     q.unbalanced_ratio,
                     q.mean_speed * 1e3
                 ),
-            )?;
+            ));
         }
         let c = &self.cfg;
         let target = cons.params.target_void_ratio;
@@ -190,6 +192,7 @@ impl Pipeline {
             converged: cons.converged,
             consolidation_time_s: world.time - cons.start_time,
             time_step_s: world.params.dt,
+            geometry_failures: world.geometry_failures(),
             wall_time_s: self.elapsed(),
             seed: c.seed,
         };

@@ -32,9 +32,9 @@ impl Default for EquivalentDepthLaw {
 
 impl EquivalentDepthLaw {
     pub(crate) fn validate(&self) -> Result<(), InvalidParameter> {
-        positive("contact.normal_stiffness", self.normal_stiffness)?;
-        positive("contact.tangential_ratio", self.tangential_ratio)?;
-        non_negative("contact.damping_ratio", self.damping_ratio)
+        positive("contact.law.normal_stiffness", self.normal_stiffness)?;
+        positive("contact.law.tangential_ratio", self.tangential_ratio)?;
+        non_negative("contact.law.damping_ratio", self.damping_ratio)
     }
 }
 

@@ -38,10 +38,13 @@ impl Default for LinearSpringDashpot {
 
 impl LinearSpringDashpot {
     pub(crate) fn validate(&self) -> Result<(), InvalidParameter> {
-        positive("contact.normal_stiffness", self.normal_stiffness)?;
-        non_negative("contact.tangential_stiffness", self.tangential_stiffness)?;
-        non_negative("contact.normal_damping", self.normal_damping)?;
-        non_negative("contact.tangential_damping", self.tangential_damping)
+        positive("contact.law.normal_stiffness", self.normal_stiffness)?;
+        non_negative(
+            "contact.law.tangential_stiffness",
+            self.tangential_stiffness,
+        )?;
+        non_negative("contact.law.normal_damping", self.normal_damping)?;
+        non_negative("contact.law.tangential_damping", self.tangential_damping)
     }
 }
 

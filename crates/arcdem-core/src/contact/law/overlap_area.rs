@@ -38,9 +38,9 @@ impl Default for OverlapAreaLaw {
 
 impl OverlapAreaLaw {
     pub(crate) fn validate(&self) -> Result<(), InvalidParameter> {
-        positive("contact.area_stiffness", self.area_stiffness)?;
-        positive("contact.tangential_ratio", self.tangential_ratio)?;
-        non_negative("contact.damping_ratio", self.damping_ratio)
+        positive("contact.law.area_stiffness", self.area_stiffness)?;
+        positive("contact.law.tangential_ratio", self.tangential_ratio)?;
+        non_negative("contact.law.damping_ratio", self.damping_ratio)
     }
 }
 
