@@ -1,5 +1,9 @@
 //! The test protocols on small specimens: pluviation bedding, tilt and trim, consolidation to
 //! σ3, biaxial shearing (servo, force balance, Rigid A vs B, φp), and exact save/resume.
+//!
+//! Why one file of ~600 lines: the tests share one pluviated pack and one consolidated
+//! specimen (`OnceLock`), and every integration-test file is its own process, so a split would
+//! pour the pack once per file (about 15 s each).
 mod common;
 use arcdem_core::boundary::AxisControl;
 use arcdem_core::contact::law::LawSpec;

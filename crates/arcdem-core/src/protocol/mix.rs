@@ -118,8 +118,13 @@ impl ParticleMix {
         let mut order: Vec<usize> = (0..counts.len()).collect();
         order.sort_by(|&i, &j| {
             let (ri, rj) = (exact[i] - exact[i].floor(), exact[j] - exact[j].floor());
-            rj.partial_cmp(&ri).unwrap().then(i.cmp(&j))
+            // total_cmp: ratios that are NaN or all zero (refused by the config, possible
+            // through the library) order somewhere instead of panicking
+            rj.total_cmp(&ri).then(i.cmp(&j))
         });
+        if counts.is_empty() {
+            return counts;
+        }
         let mut k = 0;
         while counts.iter().sum::<usize>() < n {
             counts[order[k % order.len()]] += 1;
