@@ -50,31 +50,35 @@ fn falling_pack() -> World {
     w
 }
 
+/// `falling_pack` after 20 000 steps on `threads` threads: (state hash, Verlet builds).
+fn pour_20000_steps(threads: usize) -> (u64, u64) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut w = falling_pack();
+        let mut touched = 0;
+        for _ in 0..20_000 {
+            w.step().unwrap();
+            touched += w.active_contacts();
+        }
+        assert!(
+            touched > 5_000,
+            "the test must exercise contacts ({touched})"
+        );
+        (w.state_hash(), w.neighbours.builds)
+    })
+}
+
+/// 1 thread = 2 threads bit for bit, and both equal the golden state.
 #[test]
 fn one_and_two_threads_give_identical_states() {
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut w = falling_pack();
-            let mut touched = 0;
-            for _ in 0..20_000 {
-                w.step().unwrap();
-                touched += w.active_contacts();
-            }
-            assert!(
-                touched > 5_000,
-                "the test must exercise contacts ({touched})"
-            );
-            (w.state_hash(), w.neighbours.builds)
-        })
-    };
-    let (h1, b1) = run(1);
-    let (h2, b2) = run(2);
+    let (h1, b1) = pour_20000_steps(1);
+    let (h2, b2) = pour_20000_steps(2);
     assert!(b1 > 1, "the Verlet list must be rebuilt during the run");
     assert_eq!((h1, b1), (h2, b2));
+    assert_eq!(h1, GOLDEN_HASH, "golden state: got {h1:#018x}");
 }
 
 #[test]
@@ -85,7 +89,8 @@ fn non_finite_state_stops_with_step_and_particle() {
     assert!(e.contains("step 1") && e.contains("particle 17"), "{e}");
 }
 
-/// The golden state: the hash of `falling_pack` after 20 000 steps (280 ovals falling onto a
+/// The golden state (checked in `one_and_two_threads_give_identical_states`): the hash of
+/// `falling_pack` after 20 000 steps (280 ovals falling onto a
 /// floor between two walls, with contacts, friction springs and neighbour-list rebuilds),
 /// first taken on 86e6d96 before the World was split into modules. Re-taken once (issue 15)
 /// when `state_hash` grew to cover the whole continuation state (springs, wall velocities, the
@@ -93,19 +98,4 @@ fn non_finite_state_stops_with_step_and_particle() {
 /// unchanged then (the old position-and-velocity hash still read 0xf8b2_bab4_b1f7_e757). A
 /// change here means the physics (or the order of a floating-point sum) changed: update the
 /// number only in a commit that says why.
-#[test]
-fn golden_state_hash_after_20000_steps() {
-    let mut w = falling_pack();
-    let mut touched = 0;
-    for _ in 0..20_000 {
-        w.step().unwrap();
-        touched += w.active_contacts();
-    }
-    assert!(
-        touched > 5_000,
-        "the run must exercise contacts ({touched})"
-    );
-    assert_eq!(w.state_hash(), GOLDEN_HASH, "got {:#018x}", w.state_hash());
-}
-
 const GOLDEN_HASH: u64 = 0x7b6f_4dad_d1e4_03c1;
