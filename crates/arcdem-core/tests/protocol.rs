@@ -572,11 +572,24 @@ fn trimmed_specimen_carries_the_pack_self_weight_not_a_pre_stress() {
     let e = 0.2; // the pack's void ratio, roughly (its exact value changes σ_v by a few %)
     let sigma_v = 7800.0 * 9.81 * (surface - cy) / (1.0 + e);
     let ratio = mean_stress(&s) / sigma_v;
+    println!(
+        "contact stress after the trim: σxx = {:.0} Pa, σyy = {:.0} Pa (K = {:.2}), mean/σv = {ratio:.2}",
+        s[0][0],
+        s[1][1],
+        s[0][0] / s[1][1]
+    );
+    // measured: mean/σv = 1.03 (64 without the stiffening); bound 0.3–3
     assert!(
-        (0.1..3.0).contains(&ratio),
+        (0.3..3.0).contains(&ratio),
         "contact stress {:.0} Pa against an overburden of {sigma_v:.0} Pa (ratio {ratio:.2})",
         mean_stress(&s)
     );
+    // the lateral stress: measured K = σxx/σyy = 1.20, above a poured pack's K0 ≈ 0.5: the
+    // pack rises as its overlaps shrink and the container's walls hold it sideways. Of the
+    // order of the overburden all the same (a few kPa, against σ3 = 200 kPa of the
+    // consolidation that follows); bound 0.3–2.5
+    let k = s[0][0] / s[1][1];
+    assert!((0.3..2.5).contains(&k), "K = σxx/σyy = {k:.2}");
 }
 
 /// The placement of a tilted rectangle under a free surface: the paper's 240 × 120 mm specimen

@@ -86,9 +86,6 @@ pub fn update_pack_limits(c: &Config, pl: &mut Pluviation) {
     p.max_time = k.max_time_s;
     p.settle_kinetic_ratio = k.settle_kinetic_ratio;
     p.settle_unbalanced_ratio = k.settle_unbalanced_ratio;
-    if pl.stiffening_start.is_none() {
-        p.stiffen_to = stiffening(c);
-    }
 }
 
 /// What to cut out of the master pack.

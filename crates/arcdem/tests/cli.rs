@@ -1022,3 +1022,41 @@ fn dry_run_plans_every_delta_of_the_paper_series_and_writes_nothing() {
     assert!(refused(&out, "a missing pack file").contains("pack.file"));
     assert!(!dir.exists(), "a refused run left {}", dir.display());
 }
+
+/// A pack stopped in the middle of its stiffening at rest (issue 15) resumes to the same pack
+/// bit for bit: the checkpoint keeps the law and time step of the ramp at that point.
+#[test]
+fn a_pack_stopped_while_stiffening_resumes_bit_for_bit() {
+    let dir = scratch("stiffening").join("pack");
+    let out = arcdem()
+        .args(tiny(&["pack", "--quiet", "--stop-at-step", "50000"]))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ckpt = json(dir.join("checkpoint.json"));
+    let pl = &ckpt["info"]["stage"]["pluviation"];
+    // measured: step 50 000 of this pour is at 7 % of the test's stiffness (the ramp runs from
+    // about step 47 000 to 57 000); if the pour changes, move the stop into the ramp
+    assert_eq!(
+        pl["phase"], "stiffening",
+        "step 50000 is not in the ramp any more: {pl}"
+    );
+    let scale = pl["stiffness_scale"].as_f64().unwrap();
+    assert!(scale > 0.01 && scale < 1.0, "scale {scale}");
+    let ok = arcdem()
+        .args(["resume", "--quiet"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_ok(&ok);
+    let (a, b) = (json(pack().join("pack.json")), json(dir.join("pack.json")));
+    assert_eq!(a["state"], b["state"], "the resumed pack differs");
+    assert_eq!(a["law"], b["law"]);
+}

@@ -19,7 +19,7 @@
 //!   outputs must leave them as they are.
 //! * **Within the scatter** ([`smoothed_peak_friction_angle_within_replica_scatter`]): the
 //!   smoothed peak friction angle (`peak_friction_angle_wall_smoothed_deg`) at this seed within
-//!   three replica sds of its value now. A change of the physics that is meant (a better contact
+//!   three replica sds of the replicas' mean. A change of the physics that is meant (a better contact
 //!   law, another integrator) changes the exact values but should stay within this; one outside it
 //!   changed the material's strength by more than the noise of another seed.
 //!
@@ -66,8 +66,9 @@ const GOLDEN: [&str; 18] = [
     "test.max_axial_strain=0.05",
 ];
 
-/// The smoothed peak friction angle at seed 42 (degrees), and its tolerance, 3 replica sds.
-const SMOOTHED_PEAK_DEG: f64 = 39.267;
+/// The replica mean of the smoothed peak friction angle (degrees), and the tolerance for one
+/// run, 3 replica sds (seed 42 itself gives 39.267°).
+const SMOOTHED_PEAK_DEG: f64 = 42.72;
 const SMOOTHED_PEAK_TOLERANCE_DEG: f64 = 9.6;
 
 /// The golden run, once for both tests: its folder.

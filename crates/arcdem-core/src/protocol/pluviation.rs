@@ -27,7 +27,9 @@
 //! once settled, the stiffness is raised geometrically, k(t) = k_test s0^(1 − t/T) over the time
 //! T, with the time step following it (Δt ∝ 1/√k) and the settling damping on; the overlaps shrink
 //! under constant weight, and the pack settles again at the test's stiffness. Its contacts then
-//! carry the self-weight stresses, whatever the pouring stiffness was (docs/theory.md §6.1).
+//! carry stresses of the order of the self-weight (the container holds the rising pack
+//! sideways: σxx/σyy = 1.2 measured), whatever the pouring stiffness was (docs/theory.md
+//! §6.1). The ramp has a fixed length and `max_time` does not cut it short.
 
 use super::mix::ParticleMix;
 use super::SetupError;
@@ -241,12 +243,13 @@ impl Pluviation {
             Some(st) => {
                 if !(st.from_scale > 0.0 && st.from_scale <= 1.0) {
                     return Err(SetupError::Parameter(crate::param::InvalidParameter {
-                        name: "stiffening scale".into(),
+                        name: "pack.stiffness_scale".into(),
                         rule: "in (0, 1]",
                         value: st.from_scale,
                     }));
                 }
                 crate::param::positive("pack.stiffening_time_s", st.duration)?;
+                crate::param::non_negative("pack.damping_ratio", st.damping_ratio)?;
                 time_step_safety * mix.critical_time_step(&st.law)?
             }
             None => 0.0,
@@ -328,11 +331,11 @@ impl Pluviation {
                     self.phase = PluviationPhase::Done;
                 }
             }
+            // a ramp of fixed length: `max_time` is not applied until it has ended (a pack cut
+            // short half-stiffened would be saved pre-stressed)
             PluviationPhase::Stiffening => {
                 if self.stiffen(world) {
                     self.phase = PluviationPhase::Settling;
-                } else if world.time > self.params.max_time {
-                    self.phase = PluviationPhase::Done;
                 }
             }
             PluviationPhase::Done => {}
@@ -359,6 +362,34 @@ impl Pluviation {
         world.params.dt = self.stiff_time_step / scale.sqrt();
         self.stiffness_scale = Some(scale);
         f >= 1.0
+    }
+
+    /// Set (or clear) the stiffening of a pluviation whose ramp has not begun, with the time
+    /// step `time_step` (s) at the target law's stiffness (β × its critical step): for a resumed
+    /// pour whose settings changed. Refused once the ramp has begun (its law is fixed then).
+    pub fn set_stiffening(
+        &mut self,
+        stiffen_to: Option<Stiffening>,
+        time_step: f64,
+    ) -> Result<(), SetupError> {
+        if self.stiffening_start.is_some() {
+            return Err(SetupError::Parameter(crate::param::InvalidParameter {
+                name: "pack.stiffening_time_s".into(),
+                rule: "unchanged once the stiffening has begun",
+                value: stiffen_to.as_ref().map_or(0.0, |s| s.duration),
+            }));
+        }
+        if stiffen_to.is_some() {
+            crate::param::positive("stiffening time step", time_step)?;
+        }
+        self.params.stiffen_to = stiffen_to;
+        self.stiff_time_step = time_step;
+        Ok(())
+    }
+
+    /// True while a stiffening ramp has begun but not reached the target law.
+    pub fn stiffening_unfinished(&self) -> bool {
+        self.stiffening_start.is_some() && self.stiffness_scale.is_some_and(|s| s < 1.0)
     }
 
     /// The law the world runs with now: the pouring law, or the stiffening's at its present

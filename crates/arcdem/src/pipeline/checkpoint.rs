@@ -120,6 +120,8 @@ impl PipelineStage for Shearing {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ResumePoint {
     Pouring,
+    /// The pack's stiffening at rest has begun: its target law is fixed.
+    Stiffening,
     Poured,
     Consolidating,
     Consolidated,
@@ -129,6 +131,9 @@ pub enum ResumePoint {
 impl ResumePoint {
     pub fn of(stage: &StageState) -> Self {
         match stage {
+            StageState::Pack { pluviation } if pluviation.stiffening_start.is_some() => {
+                ResumePoint::Stiffening
+            }
             StageState::Pack { .. } => ResumePoint::Pouring,
             StageState::Consolidation { .. } => ResumePoint::Consolidating,
             StageState::Shear { .. } => ResumePoint::Shearing,
@@ -139,6 +144,7 @@ impl ResumePoint {
     fn describe(self) -> &'static str {
         match self {
             ResumePoint::Pouring => "stopped while pouring the master pack",
+            ResumePoint::Stiffening => "stopped while stiffening its master pack at rest",
             ResumePoint::Poured => "stopped after saving its master pack (pack.json)",
             ResumePoint::Consolidating => "stopped while consolidating",
             ResumePoint::Consolidated => "stopped after saving its specimen (specimen.json)",
@@ -167,13 +173,18 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
         "test.ramp_strain",
         "test.local_damping",
     ];
-    // what only the consolidation and later stages read
+    // what only the consolidation and later stages read (not the law: the pack has been
+    // stiffened to it, and a specimen trimmed with another would start pre-stressed)
     let after_pack = || {
         one_of(&["run.time_step_safety", "run.local_damping"])
-            || key.starts_with("contact.law.")
             || (key.starts_with("specimen.") && key != "specimen.file")
             || key.starts_with("test.")
     };
+    let settle_limits = [
+        "pack.max_time_s",
+        "pack.settle_kinetic_ratio",
+        "pack.settle_unbalanced_ratio",
+    ];
     match point {
         ResumePoint::Shearing => false,
         ResumePoint::Consolidated => one_of(&shear_only),
@@ -187,15 +198,16 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
                 ])
         }
         ResumePoint::Poured => after_pack(),
+        ResumePoint::Stiffening => one_of(&settle_limits) || after_pack(),
         ResumePoint::Pouring => {
-            one_of(&[
-                "pack.max_time_s",
-                "pack.settle_kinetic_ratio",
-                "pack.settle_unbalanced_ratio",
-                "pack.stiffness_scale",
-                "pack.damping_ratio",
-                "pack.stiffening_time_s",
-            ]) || after_pack()
+            one_of(&settle_limits)
+                || one_of(&[
+                    "pack.stiffness_scale",
+                    "pack.damping_ratio",
+                    "pack.stiffening_time_s",
+                ])
+                || key.starts_with("contact.law.")
+                || after_pack()
         }
     }
 }

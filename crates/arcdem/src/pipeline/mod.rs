@@ -201,8 +201,18 @@ impl Pipeline {
             std::fs::create_dir_all(&self.out)
                 .with_context(|| format!("creating {}", self.out.display()))?;
             // a new run in an old run's folder leaves none of its results
+            // (but never the pack or specimen file this run was told to start from)
+            let inputs: Vec<PathBuf> = [&self.cfg.pack.file, &self.cfg.specimen.file]
+                .iter()
+                .filter(|f| !f.is_empty())
+                .filter_map(|f| std::fs::canonicalize(f).ok())
+                .collect();
             for stale in OUTPUT_FILES {
-                let _ = std::fs::remove_file(self.out.join(stale));
+                let path = self.out.join(stale);
+                let named = std::fs::canonicalize(&path).is_ok_and(|p| inputs.contains(&p));
+                if !named {
+                    let _ = std::fs::remove_file(path);
+                }
             }
             self.write_config()?;
             write_atomic(
@@ -329,7 +339,24 @@ impl Pipeline {
                 if changed {
                     si::update_pack_limits(&self.cfg, &mut pluviation);
                     if pluviation.phase == PluviationPhase::Done && !pluviation.settled {
-                        pluviation.phase = PluviationPhase::Settling;
+                        pluviation.phase = if pluviation.stiffening_unfinished() {
+                            PluviationPhase::Stiffening
+                        } else {
+                            PluviationPhase::Settling
+                        };
+                    }
+                    if pluviation.stiffening_start.is_none() {
+                        // the stiffening's target and its time step from the changed config
+                        let st = si::stiffening(&self.cfg);
+                        let dt = match &st {
+                            Some(st) => {
+                                self.cfg.run.time_step_safety * self.critical_dt(&st.law)?
+                            }
+                            None => 0.0,
+                        };
+                        pluviation
+                            .set_stiffening(st, dt)
+                            .map_err(|e| anyhow!("{e}"))?;
                     }
                     // the pouring law may have changed: new stiffness, new time step (a pack
                     // being stiffened already runs towards the test's law)
@@ -353,6 +380,16 @@ impl Pipeline {
     fn load_pack(&self, path: &Path) -> Result<(World, PackInfo)> {
         let saved: SavedWorld<PackInfo> = SavedWorld::load(path, "arcdem-pack")?;
         self.check_mix(path, "master pack", &saved.mix)?;
+        // a pack saved at another stiffness than [contact.law]'s (poured soft and not stiffened,
+        // as before pack.stiffening_time_s, or stiffened to another law) is trimmed pre-stressed
+        if saved.law.scaled(1.0, Some(0.0)) != self.law.scaled(1.0, Some(0.0)) && !self.quiet {
+            eprintln!(
+                "warning: {}: this pack's contacts are at rest under the law {:?}, not [contact.law] ({:?}): a specimen trimmed from it starts with its contact forces scaled by the stiffness ratio (pour it again with pack.stiffening_time_s > 0)",
+                path.display(),
+                saved.law,
+                self.law
+            );
+        }
         Ok((saved.world()?, saved.info))
     }
 

@@ -11,7 +11,8 @@ use std::fmt::Write;
 
 /// Particle-steps per second and thread of a whole shear, measured end to end (the paper
 /// preset's shear to 15 % took about 5 h on one thread, docs/performance.md; the bare step
-/// of OVAL10K runs at 1.1 M/s): the basis of the time estimates.
+/// of OVAL10K runs at 1.1 M/s on one thread, 2.1 M/s on two): the basis of the time
+/// estimates.
 const RATE_PER_THREAD: f64 = 0.65e6;
 
 fn duration(s: f64) -> String {
@@ -58,17 +59,26 @@ impl Pipeline {
             }
             Start::Pour => {
                 let n = c.particles.count as f64;
-                // scaled from the measured packs: 65 s for 1 300 particles, 50–110 min for 30 000
-                // (docs/performance.md), t ∝ N^1.4
-                let t = 65.0 * (n / 1300.0).powf(1.4) * 2.0 / (1.0 + threads.min(2.0));
+                // scaled from the measured pours: 65 s for 1 300 particles on 2 threads, 50 min
+                // for 30 000 (docs/performance.md), t ∝ N^1.4; one thread 1.8× slower; the
+                // stiffening at rest and the second settling double the steps (measured)
+                let stiffen = si::stiffening(c).is_some();
+                let t = 65.0
+                    * (n / 1300.0).powf(1.4)
+                    * if threads > 1.0 { 1.0 } else { 1.8 }
+                    * if stiffen { 2.0 } else { 1.0 };
                 let surface = self.estimated_surface()?;
                 writeln!(
                     out,
-                    "master pack: pour {} particles into a {} mm container (about {:.0} mm high), stiffen to [contact.law] over {} s: roughly {}",
+                    "master pack: pour {} particles into a {} mm container (about {:.0} mm high){}: roughly {}",
                     c.particles.count,
                     c.container.width_mm,
                     surface.lowest() * 1e3,
-                    c.pack.stiffening_time_s,
+                    if stiffen {
+                        format!(", stiffen to [contact.law] over {} s", c.pack.stiffening_time_s)
+                    } else {
+                        ", kept at the pouring stiffness (a trimmed specimen starts pre-stressed)".to_string()
+                    },
                     duration(t)
                 )?;
                 total += t;
@@ -110,7 +120,7 @@ impl Pipeline {
         if goal == Goal::Specimen {
             writeln!(
                 out,
-                "total: roughly {} (pack) + the consolidation",
+                "total: roughly {} + the consolidation",
                 duration(total)
             )?;
             return Ok(out);
