@@ -98,8 +98,9 @@ impl World {
     /// A hash of the full continuation state, bit for bit: positions, angles, velocities and
     /// spins of the particles; the tangential springs of the particle pairs (in pair order) and
     /// of the particle–wall contacts; the walls' positions, velocities and the servos' learned
-    /// feed-forward speeds; time, step and the failed-geometry count. Equal hashes mean states
-    /// that continue identically.
+    /// feed-forward speeds; time, step and the failed-geometry count. Equal hashes mean equal
+    /// dynamic states; the law, the time step and the other parameters (which a saved state
+    /// carries beside it) are not hashed.
     pub fn state_hash(&self) -> u64 {
         let mut h: u64 = 0xcbf29ce484222325;
         let mut eat = |x: u64| {

@@ -262,7 +262,7 @@ impl Pipeline {
         }
         // a saved specimen?
         let spec_path = self.out.join("specimen.json");
-        let reuse = if !self.cfg.specimen.file.is_empty() {
+        let reuse = if !self.cfg.specimen.file.is_empty() && goal != Goal::Pack {
             Some(PathBuf::from(&self.cfg.specimen.file))
         } else if spec_path.is_file() && goal != Goal::Pack {
             Some(spec_path)
