@@ -92,18 +92,7 @@ fn stopped() -> &'static Path {
             "--stop-at-step",
             &stop,
         ]);
-        let out = arcdem()
-            .args(&args)
-            .arg("--out")
-            .arg(&dir)
-            .output()
-            .unwrap();
-        assert_eq!(
-            out.status.code(),
-            Some(3),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        run_stopped(&args, &dir);
         dir
     })
 }
@@ -725,13 +714,7 @@ fn compare_refuses_a_range_beyond_a_run_or_too_few_groups() {
 fn a_new_run_in_a_finished_folder_leaves_none_of_the_old_results() {
     let dir = root().join("rerun");
     copy_files(&full().dir, &dir);
-    let out = arcdem()
-        .args(tiny(&["run", "--quiet", "--stop-at-step", "100"]))
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(3));
+    run_stopped(&tiny(&["run", "--quiet", "--stop-at-step", "100"]), &dir);
     for f in ["summary.json", "history.csv", "final.png", "curves.png"] {
         assert!(
             !dir.join(f).exists(),
@@ -1028,18 +1011,7 @@ fn dry_run_plans_every_delta_of_the_paper_series_and_writes_nothing() {
 #[test]
 fn a_pack_stopped_while_stiffening_resumes_bit_for_bit() {
     let dir = scratch("stiffening").join("pack");
-    let out = arcdem()
-        .args(tiny(&["pack", "--quiet", "--stop-at-step", "50000"]))
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_stopped(&tiny(&["pack", "--quiet", "--stop-at-step", "50000"]), &dir);
     let ckpt = json(dir.join("checkpoint.json"));
     let pl = &ckpt["info"]["stage"]["pluviation"];
     // measured: step 50 000 of this pour is at 7 % of the test's stiffness (the ramp runs from

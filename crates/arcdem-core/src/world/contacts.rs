@@ -169,7 +169,8 @@ impl World {
             });
         self.wall_contacts = wall_contacts;
         self.wall_history = wall_history;
-        // resultant and stiffness sums per wall, summed in particle order
+        // resultant and stiffness sums per wall, summed in particle order; the deepest wall
+        // overlap joins the runaway check, and failed wall geometries the failure count
         for w in 0..nw {
             let (mut f, mut kn, mut kt, mut cn, mut c) = (Vec2::ZERO, 0.0, 0.0, 0.0, 0);
             for i in 0..n {
@@ -180,14 +181,10 @@ impl World {
                     kt += wc.kt;
                     cn += wc.cn;
                     c += 1;
-                }
-            }
-            for i in 0..n {
-                let wc = &self.wall_contacts[i * nw + w];
-                if wc.depth_ratio > self.max_depth_ratio.0 {
-                    self.max_depth_ratio = (wc.depth_ratio, i);
-                }
-                if self.wall_contacts[i * nw + w].failed {
+                    if wc.depth_ratio > self.max_depth_ratio.0 {
+                        self.max_depth_ratio = (wc.depth_ratio, i);
+                    }
+                } else if wc.failed {
                     self.failures_now += 1;
                     if self.first_failure_now.is_none() {
                         self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));

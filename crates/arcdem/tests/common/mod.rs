@@ -71,6 +71,18 @@ pub fn run_ok(args: &[&str], dir: &Path) -> Output {
     out
 }
 
+/// `arcdem ARGS --out DIR` that must stop at its `--stop-at-step` (exit status 3).
+pub fn run_stopped(args: &[&str], dir: &Path) -> Output {
+    let out = arcdem().args(args).arg("--out").arg(dir).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "arcdem {args:?} did not stop as asked: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 pub fn json(path: PathBuf) -> serde_json::Value {
     serde_json::from_str(
         &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
