@@ -1032,3 +1032,32 @@ fn a_pack_stopped_while_stiffening_resumes_bit_for_bit() {
     assert_eq!(a["state"], b["state"], "the resumed pack differs");
     assert_eq!(a["law"], b["law"]);
 }
+
+/// The shipped paper pack is found by its repository path from any working directory, its fit is
+/// checked under its own (local) free surface — δ = 90° fits, δ = 45° is 3.4 mm short under its
+/// ≈ 250 mm surface —, and a pack at rest under another stiffness than [contact.law] (this one
+/// predates the stiffening) is flagged.
+#[test]
+fn the_shipped_pack_is_found_from_anywhere_and_checked_under_its_own_surface() {
+    let cwd = scratch("elsewhere");
+    std::fs::create_dir_all(&cwd).unwrap();
+    let plan = |delta: &str| {
+        arcdem()
+            .current_dir(&cwd)
+            .args(["run", "--preset", "paper", "--dry-run", "--set"])
+            .arg("pack.file=\"data/paper_pack_f45.json.gz\"")
+            .arg("--set")
+            .arg(format!("specimen.tilt_angle_deg={delta}"))
+            .output()
+            .unwrap()
+    };
+    let ok = plan("90");
+    assert_ok(&ok);
+    assert!(String::from_utf8_lossy(&ok.stdout).contains("30000 particles in a 300 mm container"));
+    assert!(
+        String::from_utf8_lossy(&ok.stderr).contains("warning"),
+        "no stiffness warning"
+    );
+    let err = refused(&plan("45"), "δ = 45° under a 250 mm surface");
+    assert!(err.contains("too low"), "{err}");
+}

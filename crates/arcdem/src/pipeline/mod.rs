@@ -60,6 +60,25 @@ pub const OUTPUT_FILES: [&str; 14] = [
     "final.png",
 ];
 
+/// Where a saved pack or specimen named in the config is read from: the path as given (absolute,
+/// or relative to the working directory) when it exists there, else relative to the arcdem
+/// repository this binary was built from, so that the shipped `data/…` files are found from
+/// any working directory.
+pub fn resolve_input(file: &str) -> PathBuf {
+    let given = PathBuf::from(file);
+    if given.is_absolute() || given.exists() {
+        return given;
+    }
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(file);
+    if shipped.exists() {
+        shipped
+    } else {
+        given
+    }
+}
+
 /// What a new run starts from.
 #[allow(clippy::large_enum_variant)]
 enum Start {
@@ -173,13 +192,13 @@ impl Pipeline {
         let c = &self.cfg;
         if !c.specimen.file.is_empty() && goal != Goal::Pack {
             let (w, info) = self
-                .load_specimen(Path::new(&c.specimen.file))
+                .load_specimen(&resolve_input(&c.specimen.file))
                 .with_context(|| format!("specimen.file = {:?}", c.specimen.file))?;
             return Ok(Start::Specimen(w, info));
         }
         if !c.pack.file.is_empty() {
             let (w, info) = self
-                .load_pack(Path::new(&c.pack.file))
+                .load_pack(&resolve_input(&c.pack.file))
                 .with_context(|| format!("pack.file = {:?}", c.pack.file))?;
             if goal != Goal::Pack {
                 self.check_fit(Some((&w, &info)))?;
@@ -205,7 +224,7 @@ impl Pipeline {
             let inputs: Vec<PathBuf> = [&self.cfg.pack.file, &self.cfg.specimen.file]
                 .iter()
                 .filter(|f| !f.is_empty())
-                .filter_map(|f| std::fs::canonicalize(f).ok())
+                .filter_map(|f| std::fs::canonicalize(resolve_input(f)).ok())
                 .collect();
             for stale in OUTPUT_FILES {
                 let path = self.out.join(stale);
@@ -263,7 +282,7 @@ impl Pipeline {
         // a saved specimen?
         let spec_path = self.out.join("specimen.json");
         let reuse = if !self.cfg.specimen.file.is_empty() && goal != Goal::Pack {
-            Some(PathBuf::from(&self.cfg.specimen.file))
+            Some(resolve_input(&self.cfg.specimen.file))
         } else if spec_path.is_file() && goal != Goal::Pack {
             Some(spec_path)
         } else {
@@ -276,7 +295,7 @@ impl Pipeline {
         // a saved master pack?
         let pack_path = self.out.join("pack.json");
         let reuse_pack = if !self.cfg.pack.file.is_empty() {
-            Some(PathBuf::from(&self.cfg.pack.file))
+            Some(resolve_input(&self.cfg.pack.file))
         } else if pack_path.is_file() {
             Some(pack_path)
         } else {
