@@ -380,14 +380,7 @@ fn run_writes_every_output_with_its_columns_and_keys() {
         assert_eq!(v.len(), columns, "{row}");
         assert!(v.iter().all(|x| x.is_finite()), "{row}");
     }
-    let last: f64 = rows
-        .last()
-        .unwrap()
-        .split(',')
-        .nth(2)
-        .unwrap()
-        .parse()
-        .unwrap();
+    let last = last_axial_strain(&rows);
     assert!(last >= 0.02 - 1e-9, "the run ends at ε1 = {last}");
 }
 
@@ -531,14 +524,7 @@ fn resume_extends_a_stopped_run_to_a_new_limit() {
     assert_eq!(lines.next().unwrap(), HISTORY_COLUMNS);
     let rows: Vec<&str> = lines.collect();
     assert_eq!(&rows[..before.len()], &before[..]);
-    let last: f64 = rows
-        .last()
-        .unwrap()
-        .split(',')
-        .nth(2)
-        .unwrap()
-        .parse()
-        .unwrap();
+    let last = last_axial_strain(&rows);
     assert!(last >= 0.03 - 1e-9, "extended run ends at ε1 = {last}");
     let s = json(dir.join("summary.json"));
     assert_eq!(s["max_axial_strain"], 0.03);

@@ -156,17 +156,18 @@ impl Pipeline {
     fn check_fit(&self, pack: Option<(&World, &PackInfo)>) -> Result<()> {
         let c = &self.cfg;
         let (surface, what) = match pack {
-            Some((w, info)) => (
-                specimen::FreeSurface::of(w, si::mm(info.container_width_mm)),
-                format!(
+            Some((w, info)) => {
+                let s = specimen::FreeSurface::of(w, si::mm(info.container_width_mm));
+                let what = format!(
                     "the master pack {} ({} particles in a {:.0} mm container, free surface {:.0}–{:.0} mm)",
                     c.pack.file,
                     info.particles,
                     info.container_width_mm,
-                    1e3 * specimen::FreeSurface::of(w, si::mm(info.container_width_mm)).lowest(),
+                    1e3 * s.lowest(),
                     1e3 * w.particles.pos.iter().map(|q| q.y).fold(0.0, f64::max)
-                ),
-            ),
+                );
+                (s, what)
+            }
             None => {
                 let s = self.estimated_surface()?;
                 let what = format!(

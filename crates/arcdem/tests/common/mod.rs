@@ -71,6 +71,17 @@ pub fn run_ok(args: &[&str], dir: &Path) -> Output {
     out
 }
 
+/// The axial strain (third column) of the last of history.csv's data rows.
+pub fn last_axial_strain(rows: &[&str]) -> f64 {
+    rows.last()
+        .expect("history.csv has rows")
+        .split(',')
+        .nth(2)
+        .expect("an axial_strain column")
+        .parse()
+        .expect("a number")
+}
+
 /// `arcdem ARGS --out DIR` that must stop at its `--stop-at-step` (exit status 3).
 pub fn run_stopped(args: &[&str], dir: &Path) -> Output {
     let out = arcdem().args(args).arg("--out").arg(dir).output().unwrap();
