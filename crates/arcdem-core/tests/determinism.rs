@@ -99,3 +99,79 @@ fn non_finite_state_stops_with_step_and_particle() {
 /// change here means the physics (or the order of a floating-point sum) changed: update the
 /// number only in a commit that says why.
 const GOLDEN_HASH: u64 = 0x7b6f_4dad_d1e4_03c1;
+
+/// The shortcuts (pairs skipped while provably apart, the particle–wall candidate list) give
+/// the state of evaluating everything every step, bit for bit: through a pour with rebuilds,
+/// a wall driven through the pack (the wall list's rebuild on wall motion), and poses changed
+/// from outside the step (a teleport under the skin and a turn in place, which the motion
+/// bounds must see).
+#[test]
+fn skipping_pairs_and_far_walls_changes_no_bit() {
+    let run = |exhaustive: bool| {
+        let mut w = falling_pack();
+        w.set_exhaustive(exhaustive);
+        let mut hashes = Vec::new();
+        let mut touched = 0;
+        for k in 0..12_000 {
+            if k == 6_000 {
+                // the right wall starts to push in at 0.5 m/s
+                w.walls[2].normal_control =
+                    arcdem_core::boundary::AxisControl::Velocity { speed: 0.5 };
+            }
+            if k == 8_000 {
+                // moved from outside the step: a turn in place and a nudge under s/2
+                w.particles.angle[17] += 1.2;
+                w.particles.pos[40].x += 0.3 * w.params.skin;
+            }
+            w.step().unwrap();
+            touched += w.active_contacts();
+            if k % 1_000 == 999 {
+                hashes.push(w.state_hash());
+            }
+        }
+        assert!(
+            touched > 5_000,
+            "the test must exercise contacts ({touched})"
+        );
+        (hashes, w.neighbours.builds)
+    };
+    let (fast, builds) = run(false);
+    let (reference, _) = run(true);
+    assert!(builds > 1, "the Verlet list must be rebuilt during the run");
+    assert_eq!(fast, reference);
+}
+
+/// A pair skipped for being apart is evaluated again once a particle turns from outside the
+/// step: two standing 4 × 2 mm ovals 0.2 mm apart, then one turned by 0.5 rad in place
+/// overlaps the other by about 0.1 mm.
+#[test]
+fn a_particle_turned_between_steps_is_seen_by_the_pair_skip() {
+    let run = |exhaustive: bool| {
+        let params = arcdem_core::WorldParams {
+            skin: 1e-3,
+            ..settling_params()
+        };
+        let mut w = World::new(
+            vec![oval(2e-3)],
+            LawSpec::default().build().unwrap(),
+            params,
+        );
+        w.set_exhaustive(exhaustive);
+        let half_minor = 1e-3; // the 4 × 2 mm oval's minor half-axis
+        let a = w.add_particle(0, Vec2::ZERO, std::f64::consts::FRAC_PI_2, 7800.0);
+        let b = w.add_particle(
+            0,
+            Vec2::new(2.0 * half_minor + 0.2e-3, 0.0),
+            std::f64::consts::FRAC_PI_2,
+            7800.0,
+        );
+        w.step().unwrap();
+        assert_eq!(w.active_contacts(), 0, "standing side by side, apart");
+        w.particles.angle[b] -= 0.5;
+        w.step().unwrap();
+        (w.active_contacts(), w.particles.force[a])
+    };
+    let (fast, reference) = (run(false), run(true));
+    assert_eq!(reference.0, 1, "turned, the oval overlaps its neighbour");
+    assert_eq!(fast, reference);
+}

@@ -50,6 +50,11 @@ impl VerletList {
             .any(|(p, r)| (*p - *r).norm2() > lim)
     }
 
+    /// Positions at the last build (empty before the first).
+    pub fn reference(&self) -> &[Vec2] {
+        &self.reference
+    }
+
     /// Rebuild from the cell grid.
     pub fn build(&mut self, pos: &[Vec2], radius: &[f64]) {
         self.pairs = cell_grid_pairs(pos, radius, self.skin);

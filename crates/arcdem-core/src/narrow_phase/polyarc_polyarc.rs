@@ -118,16 +118,30 @@ pub fn polyarc_polyarc_near_checked(
     cb: Vec2,
     rb: f64,
 ) -> Result<Option<ContactGeometry>, GeometryFailure> {
+    polyarc_polyarc_near_gap(a, ca, ra, b, cb, rb).0
+}
+
+/// [`polyarc_polyarc_near_checked`], also returning a lower bound on the distance between the
+/// two bodies (m): the separation along the centre line when it separates them, else 0. Two
+/// convex bodies are at least as far apart as their separation along any axis.
+pub fn polyarc_polyarc_near_gap(
+    a: &[WorldArc],
+    ca: Vec2,
+    ra: f64,
+    b: &[WorldArc],
+    cb: Vec2,
+    rb: f64,
+) -> (Result<Option<ContactGeometry>, GeometryFailure>, f64) {
     let d = cb - ca;
     let n = d.norm();
     if n == 0.0 || a.len() > 64 || b.len() > 64 {
-        return overlap(a, b, ALL_ARCS, ALL_ARCS);
+        return (overlap(a, b, ALL_ARCS, ALL_ARCS), 0.0);
     }
     let u = d / n;
     let hi_a = support(a, u);
     let lo_b = -support(b, -u);
     if hi_a < lo_b {
-        return Ok(None);
+        return (Ok(None), lo_b - hi_a);
     }
     let mut mask_a = 0u64;
     for (k, w) in a.iter().enumerate() {
@@ -142,9 +156,9 @@ pub fn polyarc_polyarc_near_checked(
         mask_b |= (keep as u64) << k;
     }
     if mask_a == 0 || mask_b == 0 {
-        return Ok(None);
+        return (Ok(None), 0.0);
     }
-    overlap(a, b, mask_a, mask_b)
+    (overlap(a, b, mask_a, mask_b), 0.0)
 }
 
 /// The overlap of the arcs of `a` and `b` selected by the masks: `Ok(None)` when the outlines

@@ -1,7 +1,8 @@
 //! State checks after each step: non-finite values, escapes through a wall, runaway overlaps.
 
-use super::{World, MIN_CHUNK};
-use rayon::prelude::*;
+use super::World;
+use crate::boundary::Wall;
+use crate::math::Vec2;
 
 /// The other side of a contact: a particle or a wall.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -71,20 +72,70 @@ pub enum SimError {
     },
 }
 
+/// The first non-finite particle and the first particle beyond a wall (lowest ids), or none.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct StateScan {
+    pub(super) non_finite: Option<usize>,
+    pub(super) escaped: Option<usize>,
+}
+
+impl StateScan {
+    /// Particle `i` alone.
+    #[inline]
+    pub(super) fn of(
+        i: usize,
+        pos: Vec2,
+        vel: Vec2,
+        omega: f64,
+        angle: f64,
+        walls: &[Wall],
+    ) -> Self {
+        let finite = pos.is_finite() && vel.is_finite() && omega.is_finite() && angle.is_finite();
+        StateScan {
+            non_finite: (!finite).then_some(i),
+            escaped: walls.iter().any(|w| w.distance(pos) < 0.0).then_some(i),
+        }
+    }
+
+    /// The first of each over two scans (independent of the order of merging).
+    #[inline]
+    pub(super) fn merge(a: Self, b: Self) -> Self {
+        let first = |x: Option<usize>, y: Option<usize>| match (x, y) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, None) => x,
+            (None, y) => y,
+        };
+        StateScan {
+            non_finite: first(a.non_finite, b.non_finite),
+            escaped: first(a.escaped, b.escaped),
+        }
+    }
+}
+
 impl World {
+    /// Scan the state for a non-finite particle and a particle beyond a wall (the first of
+    /// each, by id). [`World::step`] gets the same scan from the integration pass.
+    #[cfg(test)]
+    pub(super) fn scan_state(&self) -> StateScan {
+        use rayon::prelude::*;
+        let p = &self.particles;
+        (0..p.len())
+            .into_par_iter()
+            .with_min_len(super::MIN_CHUNK)
+            .map(|i| StateScan::of(i, p.pos[i], p.vel[i], p.omega[i], p.angle[i], &self.walls))
+            .reduce(StateScan::default, StateScan::merge)
+    }
+
+    #[cfg(test)]
     pub(super) fn check_state(&self) -> Result<(), SimError> {
+        self.check_scanned(self.scan_state())
+    }
+
+    /// The state checks after a step, given the scan of its particles.
+    pub(super) fn check_scanned(&self, scan: StateScan) -> Result<(), SimError> {
         let p = &self.particles;
         let step = self.step_index;
-        if let Some(i) = (0..p.len())
-            .into_par_iter()
-            .with_min_len(MIN_CHUNK)
-            .position_first(|i| {
-                !(p.pos[i].is_finite()
-                    && p.vel[i].is_finite()
-                    && p.omega[i].is_finite()
-                    && p.angle[i].is_finite())
-            })
-        {
+        if let Some(i) = scan.non_finite {
             let what = if !p.force[i].is_finite() {
                 "force"
             } else if !p.vel[i].is_finite() {
@@ -99,12 +150,7 @@ impl World {
             });
         }
         let walls = &self.walls;
-        if let Some(i) = p
-            .pos
-            .par_iter()
-            .with_min_len(MIN_CHUNK)
-            .position_first(|x| walls.iter().any(|w| w.distance(*x) < 0.0))
-        {
+        if let Some(i) = scan.escaped {
             let w = walls
                 .iter()
                 .position(|w| w.distance(p.pos[i]) < 0.0)

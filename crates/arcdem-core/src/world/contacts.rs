@@ -47,6 +47,84 @@ pub(crate) struct WallContact {
     pub(crate) kn: f64,
     pub(crate) kt: f64,
     pub(crate) cn: f64,
+    /// The tangential spring after the step (copied to the particle × wall history).
+    pub(crate) history: f64,
+}
+
+/// A candidate pair found apart: a lower bound on the distance between the two bodies (m,
+/// shrunk by a relative 10⁻⁶ and 10⁻⁹ of the bounding radii against round-off) and the sum of
+/// the two particles' motion bounds then ([`World::motion`]). While the sum has grown by less
+/// than the bound, no point of either body can have closed the gap, so the pair is known to
+/// be apart without evaluating its geometry: it gets the record and spring an evaluation would
+/// give (none, zero), and the results are bitwise those of evaluating it (docs/theory.md §1.4, item 1).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct PairGap {
+    pub(crate) bound: f64,
+    pub(crate) motion: f64,
+}
+
+/// What the force sums need of a pair after a step, packed (a quarter of a
+/// [`ContactRecord`]'s bytes): the force on B and each particle's torque about its own centre,
+/// (x_c − x_A) × (−F) and (x_c − x_B) × F, computed as the sums used to compute them.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct PairForce {
+    pub(crate) active: bool,
+    pub(crate) force: Vec2,
+    pub(crate) torque_a: f64,
+    pub(crate) torque_b: f64,
+}
+
+/// Per-wall sums of one step.
+#[derive(Clone, Copy, Debug, Default)]
+struct WallSum {
+    force: Vec2,
+    kn: f64,
+    kt: f64,
+    cn: f64,
+    count: usize,
+    deepest: (f64, usize),
+    failures: u64,
+    first_failure: Option<usize>,
+}
+
+/// The particle–wall candidates: the slots i·nw + w (sorted) whose wall was within the
+/// particle's bounding radius plus the skin s at the positions of the last neighbour-list build.
+///
+/// **Validity** (docs/theory.md §1.4, item 1): while no particle has moved more than s/2 since that
+/// build (the neighbour list's own rule) and no wall has moved more than s/2 along its normal
+/// since this list was built, a particle that is not a candidate stays farther from the wall
+/// than its bounding radius, so it cannot touch it. The list is rebuilt when the neighbour list
+/// is, when a wall moved more than s/2 along its normal or turned, and when walls or particles
+/// are added or removed.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct WallList {
+    /// Candidate slots i·nw + w, sorted.
+    pub(crate) slots: Vec<u32>,
+    /// CSR by particle: the candidates of particle i are slots[start[i]..start[i + 1]].
+    pub(crate) start: Vec<u32>,
+    /// Each wall's point and normal when the list was built.
+    walls: Vec<(Vec2, Vec2)>,
+    /// The neighbour-list build the candidates were taken from.
+    verlet_build: u64,
+    /// The particle count then.
+    particles: usize,
+}
+
+impl WallList {
+    fn is_stale(
+        &self,
+        walls: &[super::Wall],
+        verlet_build: u64,
+        particles: usize,
+        skin: f64,
+    ) -> bool {
+        self.verlet_build != verlet_build
+            || self.particles != particles
+            || self.walls.len() != walls.len()
+            || self.walls.iter().zip(walls).any(|(&(p, nrm), w)| {
+                nrm != w.normal || ((w.point - p).dot(nrm)).abs() > 0.5 * skin
+            })
+    }
 }
 
 impl World {
@@ -72,6 +150,8 @@ impl World {
         }
         self.history = hist;
         self.contacts = vec![ContactRecord::default(); pairs.len()];
+        self.pair_gap = vec![PairGap::default(); pairs.len()];
+        self.pair_force = vec![PairForce::default(); pairs.len()];
         // CSR adjacency: for each particle, its pair slots (slot << 1 | is_b), in slot order
         let n = self.particles.len();
         let mut start = vec![0u32; n + 1];
@@ -97,7 +177,13 @@ impl World {
     pub(super) fn particle_contacts(&mut self) {
         let mut contacts = std::mem::take(&mut self.contacts);
         let mut history = std::mem::take(&mut self.history);
+        let mut gaps = std::mem::take(&mut self.pair_gap);
+        gaps.resize(contacts.len(), PairGap::default());
+        let mut forces = std::mem::take(&mut self.pair_force);
+        forces.resize(contacts.len(), PairForce::default());
         let this = &*self;
+        let motion = &this.motion;
+        let exhaustive = this.exhaustive;
         let pairs = &this.neighbours.pairs;
         let law = this.law.as_ref();
         let disc_fast = !law.needs_area();
@@ -107,13 +193,43 @@ impl World {
         let (worst_ratio, worst_slot, failed, first_failed) = contacts
             .par_iter_mut()
             .zip(history.par_iter_mut())
-            .zip(pairs.par_iter())
+            .zip(pairs.par_iter().zip(gaps.par_iter_mut()))
+            .zip(forces.par_iter_mut())
             .with_min_len(MIN_CHUNK)
             .enumerate()
-            .map(|(k, ((rec, hist), pr))| {
-                let (r, h, ratio) =
-                    this.pair_contact(pr[0] as usize, pr[1] as usize, *hist, law, disc_fast);
+            .map(|(k, (((rec, hist), (pr, gap)), pf))| {
+                let (a, b) = (pr[0] as usize, pr[1] as usize);
+                let moved = motion[a] + motion[b];
+                if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
+                    // still provably apart: no contact, no spring (see [`PairGap`])
+                    *rec = ContactRecord::default();
+                    *hist = 0.0;
+                    *pf = PairForce::default();
+                    return (0.0, k, 0, usize::MAX);
+                }
+                let (r, h, ratio, apart) = this.pair_contact(a, b, *hist, law, disc_fast);
+                let margin = 1e-9 * (this.particles.bounding[a] + this.particles.bounding[b]);
+                let bound = apart * (1.0 - 1e-6) - margin;
+                *gap = if bound > 0.0 {
+                    PairGap {
+                        bound,
+                        motion: moved,
+                    }
+                } else {
+                    PairGap::default()
+                };
                 let failed = r.failed;
+                *pf = if r.active {
+                    let p = &this.particles.pos;
+                    PairForce {
+                        active: true,
+                        force: r.force,
+                        torque_a: (r.point - p[a]).cross(-r.force),
+                        torque_b: (r.point - p[b]).cross(r.force),
+                    }
+                } else {
+                    PairForce::default()
+                };
                 *rec = r;
                 *hist = h;
                 (ratio, k, failed as u64, if failed { k } else { usize::MAX })
@@ -132,6 +248,8 @@ impl World {
         let worst = (worst_ratio, worst_slot);
         self.contacts = contacts;
         self.history = history;
+        self.pair_gap = gaps;
+        self.pair_force = forces;
         self.failures_now = failed;
         self.first_failure_now = (first_failed != usize::MAX).then(|| {
             let [a, b] = self.neighbours.pairs[first_failed];
@@ -144,73 +262,135 @@ impl World {
         };
     }
 
-    /// Every particle × wall contact (in parallel, one slot each), then each wall's resultant
-    /// force, stiffness sums and contact count, summed in particle order.
+    /// The particle–wall contacts of the candidates (in parallel, one slot each), then each
+    /// wall's resultant force, stiffness sums and contact count, summed in particle order.
+    ///
+    /// Only the candidates of the wall list are evaluated ([`WallList`]): a particle that is
+    /// not a candidate is provably farther from every wall than its bounding radius, where
+    /// [`World::wall_contact`] would return no contact and a zero spring, so the results are
+    /// those of evaluating every particle × wall slot.
     pub(super) fn wall_contacts(&mut self) {
         let n = self.particles.len();
         let nw = self.walls.len();
         self.wall_history.resize(n * nw, 0.0);
-        self.wall_contacts.resize(n * nw, WallContact::default());
         if nw == 0 {
+            self.wall_contacts.clear();
+            self.wall_list = WallList::default();
             return;
         }
+        if self.exhaustive
+            || self
+                .wall_list
+                .is_stale(&self.walls, self.neighbours.builds, n, self.params.skin)
+        {
+            self.rebuild_wall_list();
+        }
         let mut wall_contacts = std::mem::take(&mut self.wall_contacts);
-        let mut wall_history = std::mem::take(&mut self.wall_history);
         let this = &*self;
+        let slots = &this.wall_list.slots;
         wall_contacts
-            .par_chunks_mut(nw)
-            .zip(wall_history.par_chunks_mut(nw))
-            .with_min_len(MIN_CHUNK / nw.max(1))
-            .enumerate()
-            .for_each(|(i, (wcs, hs))| {
-                for (w, (wc, h)) in wcs.iter_mut().zip(hs.iter_mut()).enumerate() {
-                    (*wc, *h) = this.wall_contact(i, w, *h);
-                }
+            .par_iter_mut()
+            .zip(slots.par_iter())
+            .with_min_len(MIN_CHUNK)
+            .for_each(|(wc, &slot)| {
+                let (i, w) = (slot as usize / nw, slot as usize % nw);
+                let (c, h) = this.wall_contact(i, w, this.wall_history[slot as usize]);
+                *wc = WallContact { history: h, ..c };
             });
         self.wall_contacts = wall_contacts;
-        self.wall_history = wall_history;
-        // resultant and stiffness sums per wall, summed in particle order; the deepest wall
-        // overlap joins the runaway check, and failed wall geometries the failure count
-        for w in 0..nw {
-            let (mut f, mut kn, mut kt, mut cn, mut c) = (Vec2::ZERO, 0.0, 0.0, 0.0, 0);
-            for i in 0..n {
-                let wc = &self.wall_contacts[i * nw + w];
-                if wc.active {
-                    f -= wc.force_on_particle;
-                    kn += wc.kn;
-                    kt += wc.kt;
-                    cn += wc.cn;
-                    c += 1;
-                    if wc.depth_ratio > self.max_depth_ratio.0 {
-                        self.max_depth_ratio = (wc.depth_ratio, i);
-                    }
-                } else if wc.failed {
-                    self.failures_now += 1;
-                    if self.first_failure_now.is_none() {
-                        self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));
-                    }
+        // resultant and stiffness sums per wall, in particle order; the deepest wall overlap
+        // joins the runaway check (per wall in particle order, then over the walls: the same
+        // tie-breaking as a wall-by-wall scan), and failed wall geometries the failure count
+        let mut acc = vec![WallSum::default(); nw];
+        for (k, &slot) in self.wall_list.slots.iter().enumerate() {
+            let (i, w) = (slot as usize / nw, slot as usize % nw);
+            let wc = &self.wall_contacts[k];
+            self.wall_history[slot as usize] = wc.history;
+            let a = &mut acc[w];
+            if wc.active {
+                a.force -= wc.force_on_particle;
+                a.kn += wc.kn;
+                a.kt += wc.kt;
+                a.cn += wc.cn;
+                a.count += 1;
+                if wc.depth_ratio > a.deepest.0 {
+                    a.deepest = (wc.depth_ratio, i);
                 }
+            } else if wc.failed {
+                a.failures += 1;
+                a.first_failure.get_or_insert(i);
+            }
+        }
+        for (w, a) in acc.iter().enumerate() {
+            if a.deepest.0 > self.max_depth_ratio.0 {
+                self.max_depth_ratio = a.deepest;
+            }
+            self.failures_now += a.failures;
+            if let (None, Some(i)) = (self.first_failure_now, a.first_failure) {
+                self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));
             }
             let wall = &mut self.walls[w];
-            wall.force = f;
-            wall.normal_stiffness_sum = kn;
-            wall.tangential_stiffness_sum = kt;
-            wall.normal_damping_sum = cn;
-            wall.contacts = c;
+            wall.force = a.force;
+            wall.normal_stiffness_sum = a.kn;
+            wall.tangential_stiffness_sum = a.kt;
+            wall.normal_damping_sum = a.cn;
+            wall.contacts = a.count;
         }
+    }
+
+    /// The wall candidates from the positions of the last neighbour-list build: slot i·nw + w
+    /// when wall w is closer to particle i than its bounding radius plus the skin. The springs
+    /// of the slots that are not candidates are zero (they cannot touch), as a full scan would
+    /// leave them.
+    fn rebuild_wall_list(&mut self) {
+        let n = self.particles.len();
+        let nw = self.walls.len();
+        let skin = self.params.skin;
+        let reference = self.neighbours.reference();
+        let mut slots = Vec::new();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
+        for i in 0..n {
+            // reference positions exist for every particle: the neighbour list was just
+            // brought up to date for this particle count
+            let x = reference.get(i).copied().unwrap_or(self.particles.pos[i]);
+            let reach = if self.exhaustive {
+                f64::INFINITY
+            } else {
+                self.particles.bounding[i] + skin * (1.0 + 1e-6)
+            };
+            for (w, wall) in self.walls.iter().enumerate() {
+                let slot = i * nw + w;
+                if wall.distance(x) < reach {
+                    slots.push(slot as u32);
+                } else {
+                    self.wall_history[slot] = 0.0;
+                }
+            }
+            start.push(slots.len() as u32);
+        }
+        self.wall_contacts = vec![WallContact::default(); slots.len()];
+        self.wall_list = WallList {
+            slots,
+            start,
+            walls: self.walls.iter().map(|w| (w.point, w.normal)).collect(),
+            verlet_build: self.neighbours.builds,
+            particles: n,
+        };
     }
 
     pub(super) fn sum_forces(&mut self) {
         let nw = self.walls.len();
         let g = self.params.gravity;
-        let (contacts, adj, start, wc) = (
-            &self.contacts,
+        let (contacts, adj, start, wc, wstart) = (
+            &self.pair_force,
             &self.adjacency,
             &self.adjacency_start,
             &self.wall_contacts,
+            &self.wall_list.start,
         );
         let p = &mut self.particles;
-        let (pos, mass, ext) = (&p.pos, &p.mass, &p.external_force);
+        let (mass, ext) = (&p.mass, &p.external_force);
         p.force
             .par_iter_mut()
             .zip(p.torque.par_iter_mut())
@@ -225,14 +405,22 @@ impl World {
                         if !c.active {
                             continue;
                         }
-                        let fi = if e & 1 == 1 { c.force } else { -c.force };
+                        let (fi, mi) = if e & 1 == 1 {
+                            (c.force, c.torque_b)
+                        } else {
+                            (-c.force, c.torque_a)
+                        };
                         fs += fi;
-                        ms += (c.point - pos[i]).cross(fi);
+                        ms += mi;
                         count += 1;
                     }
                 }
-                for w in 0..nw {
-                    let c = &wc[i * nw + w];
+                let walls = if nw > 0 && i + 1 < wstart.len() {
+                    &wc[wstart[i] as usize..wstart[i + 1] as usize]
+                } else {
+                    &[]
+                };
+                for c in walls {
                     if c.active {
                         fs += c.force_on_particle;
                         ms += c.torque_on_particle;

@@ -6,11 +6,12 @@ use super::contacts::{ContactRecord, WallContact};
 use super::World;
 use crate::contact::law::{ContactLaw, PairMotion};
 use crate::narrow_phase::{
-    disc_disc, disc_wall, polyarc_polyarc_near_checked, polyarc_wall_checked, ContactGeometry,
+    disc_disc, disc_wall, polyarc_polyarc_near_gap, polyarc_wall_checked, ContactGeometry,
 };
 
 impl World {
-    /// One pair: geometry, relative motion, law. Returns (record, new history, depth ratio).
+    /// One pair: geometry, relative motion, law. Returns (record, new history, depth ratio, a
+    /// lower bound on the distance between the two bodies when they are apart, else 0).
     pub(super) fn pair_contact(
         &self,
         a: usize,
@@ -18,13 +19,14 @@ impl World {
         hist: f64,
         law: &dyn ContactLaw,
         disc_fast: bool,
-    ) -> (ContactRecord, f64, f64) {
+    ) -> (ContactRecord, f64, f64, f64) {
         let p = &self.particles;
         let d = p.pos[b] - p.pos[a];
         let rb = self.particles.bounding[a] + self.particles.bounding[b];
         if d.norm2() >= rb * rb {
-            return (ContactRecord::default(), 0.0, 0.0);
+            return (ContactRecord::default(), 0.0, 0.0, 0.0);
         }
+        let mut gap = 0.0;
         let (sa, sb) = (
             &self.shapes[p.shape[a] as usize],
             &self.shapes[p.shape[b] as usize],
@@ -38,14 +40,16 @@ impl World {
                 !disc_fast,
             )
         } else {
-            match polyarc_polyarc_near_checked(
+            let (result, separation) = polyarc_polyarc_near_gap(
                 self.arcs_of(a),
                 p.pos[a],
                 self.particles.bounding[a],
                 self.arcs_of(b),
                 p.pos[b],
                 self.particles.bounding[b],
-            ) {
+            );
+            gap = separation;
+            match result {
                 Ok(g) => g,
                 Err(_) => {
                     let lost = ContactRecord {
@@ -53,12 +57,12 @@ impl World {
                         ..Default::default()
                     };
                     // no force this step; the spring is kept for the next
-                    return (lost, hist, 0.0);
+                    return (lost, hist, 0.0, 0.0);
                 }
             }
         };
         let Some(g) = geom else {
-            return (ContactRecord::default(), 0.0, 0.0);
+            return (ContactRecord::default(), 0.0, 0.0, gap);
         };
         let ra = g.point - p.pos[a];
         let rbv = g.point - p.pos[b];
@@ -91,6 +95,7 @@ impl World {
             },
             f.history,
             ratio,
+            0.0,
         )
     }
 
@@ -149,6 +154,7 @@ impl World {
                 cn: f.normal_damping,
                 failed: false,
                 depth_ratio: g.depth / p.half_width[i],
+                history: f.history,
             },
             f.history,
         )

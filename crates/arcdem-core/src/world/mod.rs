@@ -28,7 +28,7 @@ use crate::dynamics::{local_damping_force, LocalDamping};
 use crate::math::Vec2;
 use crate::narrow_phase::WorldArc;
 use crate::shape::Polyarc;
-use contacts::WallContact;
+use contacts::{PairForce, PairGap, WallContact, WallList};
 use particles::ParticleRow;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -132,7 +132,24 @@ pub struct World {
     adjacency_start: Vec<u32>,
     adjacency: Vec<u32>,
     wall_history: Vec<f64>,
+    /// Particle–wall contacts of the wall list's candidates (aligned with its slots).
     wall_contacts: Vec<WallContact>,
+    wall_list: WallList,
+    /// Per candidate pair found apart: the bound that lets it be skipped (aligned with the
+    /// neighbour list).
+    pair_gap: Vec<PairGap>,
+    /// Per candidate pair: its force and torques, for the force sums.
+    pair_force: Vec<PairForce>,
+    /// Per particle: a running upper bound on how far any point of it has moved (m), the sum
+    /// of |Δx| + R |Δθ| between consecutive steps (R its bounding radius). Covers any change
+    /// of a pose between steps, including one made from outside [`World::step`].
+    motion: Vec<f64>,
+    /// Per particle: position and angle when `motion` was last brought up to date.
+    last_pose: Vec<(Vec2, f64)>,
+    /// Evaluate every candidate pair and every particle × wall slot every step (no skipping
+    /// of pairs known to be apart, no wall list): the reference the shortcuts are tested
+    /// against.
+    exhaustive: bool,
     arcs: Vec<WorldArc>,
     arc_stride: usize,
     max_depth_ratio: (f64, usize),
@@ -162,6 +179,12 @@ impl World {
             adjacency: Vec::new(),
             wall_history: Vec::new(),
             wall_contacts: Vec::new(),
+            wall_list: WallList::default(),
+            pair_gap: Vec::new(),
+            pair_force: Vec::new(),
+            motion: Vec::new(),
+            last_pose: Vec::new(),
+            exhaustive: false,
             arcs: Vec::new(),
             arc_stride,
             max_depth_ratio: (0.0, 0),
@@ -180,6 +203,14 @@ impl World {
     /// Tangential histories are kept.
     pub fn set_law(&mut self, law: Box<dyn ContactLaw>) {
         self.law = law;
+    }
+
+    /// With `true`, every step evaluates every candidate pair and every particle × wall slot:
+    /// no pair is skipped for being provably apart and no particle for being provably far
+    /// from the walls. The results are the same bit for bit (that is what the shortcuts
+    /// promise, and what the tests check with this switch); only slower.
+    pub fn set_exhaustive(&mut self, on: bool) {
+        self.exhaustive = on;
     }
 
     /// Add a particle of shape `shape` with density ρ (kg/m³): m = ρA, I = ρJ. Returns its id.
@@ -235,6 +266,8 @@ impl World {
         self.neighbours = VerletList::new(self.params.skin);
         self.history.clear();
         self.contacts.clear();
+        self.pair_gap.clear();
+        self.pair_force.clear();
         self.wall_history.clear();
     }
 
@@ -246,24 +279,46 @@ impl World {
         self.wall_contacts(); // narrow phase + contact law, per particle and wall
         self.geometry_failures += self.failures_now; // overlaps whose geometry failed
         self.sum_forces(); // contacts + walls + gravity + external loads, per particle
-        self.integrate(); // local damping, then central differences
         self.move_walls(); // servo control and prescribed wall motion
+        let scan = self.integrate(); // local damping, then central differences
         self.time += self.params.dt;
         self.step_index += 1;
-        self.check_state()
+        self.check_scanned(scan) // non-finite, escaped, failed geometries, runaway overlaps
     }
 
+    /// The world arcs of every particle, and the motion bounds brought up to date.
     fn place_arcs(&mut self) {
         let stride = self.arc_stride;
         let n = self.particles.len();
         self.arcs.resize(n * stride, WorldArc::default());
-        let (p, shapes) = (&self.particles, &self.shapes);
+        let p = &self.particles;
+        // particles added since the last step start with their own pose; after a removal the
+        // ids shift, but the neighbour list (and with it every pair bound) is rebuilt
+        self.last_pose.truncate(n);
+        self.motion.resize(n, 0.0);
+        for i in self.last_pose.len()..n {
+            self.last_pose.push((p.pos[i], p.angle[i]));
+        }
+        let shapes = &self.shapes;
+        // a world of discs never reads its arcs (disc–disc and disc–wall use the centre)
+        let need_arcs = !shapes.iter().all(Polyarc::is_disc);
         self.arcs
             .par_chunks_mut(stride)
+            .zip(
+                self.last_pose
+                    .par_iter_mut()
+                    .zip(self.motion.par_iter_mut()),
+            )
             .with_min_len(MIN_CHUNK)
             .enumerate()
-            .for_each(|(i, out)| {
-                let (s, c) = p.angle[i].sin_cos();
+            .for_each(|(i, (out, (last, moved)))| {
+                let (x, th) = (p.pos[i], p.angle[i]);
+                *moved += (x - last.0).norm() + p.bounding[i] * (th - last.1).abs();
+                *last = (x, th);
+                if !need_arcs {
+                    return;
+                }
+                let (s, c) = th.sin_cos();
                 let shape = &shapes[p.shape[i] as usize];
                 for (slot, arc) in out.iter_mut().zip(WorldArc::placed(shape, p.pos[i], c, s)) {
                     *slot = arc;
@@ -276,11 +331,14 @@ impl World {
         &self.arcs[i * self.arc_stride..i * self.arc_stride + k]
     }
 
-    fn integrate(&mut self) {
+    /// Integrate every particle, scanning the new state for the checks (the walls have moved
+    /// already: the escape check is against their new positions).
+    fn integrate(&mut self) -> checks::StateScan {
         let dt = self.params.dt;
         let alpha = self.params.local_damping;
         let mode = self.params.damping_mode;
         let frame = self.params.damping_frame;
+        let walls = &self.walls;
         let p = &mut self.particles;
         let (force, torque, mass, inertia, contacts) =
             (&p.force, &p.torque, &p.mass, &p.inertia, &p.contacts);
@@ -290,7 +348,7 @@ impl World {
             .zip(p.angle.par_iter_mut().zip(p.omega.par_iter_mut()))
             .with_min_len(MIN_CHUNK)
             .enumerate()
-            .for_each(|(i, ((x, v), (th, w)))| {
+            .map(|(i, ((x, v), (th, w)))| {
                 let damp = alpha > 0.0 && mode.applies(contacts[i]);
                 let mut f = force[i];
                 let mut m = torque[i];
@@ -304,7 +362,9 @@ impl World {
                 *x += *v * dt;
                 *w += m * dt / inertia[i];
                 *th += *w * dt;
-            });
+                checks::StateScan::of(i, *x, *v, *w, *th, walls)
+            })
+            .reduce(checks::StateScan::default, checks::StateScan::merge)
     }
 
     fn move_walls(&mut self) {
