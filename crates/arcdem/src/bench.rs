@@ -41,13 +41,19 @@ fn peak_rss() -> Option<f64> {
     Some(kb * 1024.0)
 }
 
-pub fn disc10k() -> Result<World> {
-    let law = LawSpec::Linear(LinearSpringDashpot {
+/// DISC10K's contact law: LAMMPS `gran/hooke/history` with k_n = 10⁵ N/m, k_t = 2/7 k_n,
+/// γ_n = 9.5 × 10⁴ 1/s, γ_t = γ_n / 2.
+fn disc10k_law() -> LawSpec {
+    LawSpec::Linear(LinearSpringDashpot {
         normal_stiffness: 1e5,
         tangential_stiffness: 2e5 / 7.0,
         normal_damping: 9.5e4,
         tangential_damping: 4.75e4,
-    });
+    })
+}
+
+pub fn disc10k() -> Result<World> {
+    let law = disc10k_law();
     let params = WorldParams {
         gravity: Vec2::new(0.0, -9.81),
         dt: 1e-6,
@@ -99,6 +105,11 @@ const OVAL10K_GZ: &[u8] = include_bytes!("../data/oval10k.json.gz");
 /// OVAL10K: a saved dense pack (`--from` a specimen.json or pack.json, gzipped or not), or the
 /// shipped one.
 pub fn oval10k(from: Option<&Path>) -> Result<World> {
+    Ok(oval10k_with_law(from)?.0)
+}
+
+/// [`oval10k`] and its contact law.
+fn oval10k_with_law(from: Option<&Path>) -> Result<(World, LawSpec)> {
     let (text, origin) = match from {
         Some(path) => (crate::files::read_text(path)?, path.display().to_string()),
         None => (
@@ -107,7 +118,113 @@ pub fn oval10k(from: Option<&Path>) -> Result<World> {
         ),
     };
     let saved: SavedWorld<serde_json::Value> = SavedWorld::parse_any(&text, &origin)?;
-    saved.world()
+    Ok((saved.world()?, saved.law.clone()))
+}
+
+/// The standard workloads: the two base packs and their tiled copies.
+pub const WORKLOADS: &str = "disc10k, disc100k, disc1m, oval10k, oval100k, oval1m";
+
+/// A workload by name: `disc10k`/`oval10k`, or a base tiled into 10 or 100 copies
+/// (`disc100k`, `disc1m`: DISC10K in a row, its gravity kept; `oval100k`, `oval1m`: OVAL10K
+/// in 5 × 2 and 10 × 10; see [`tiled`]).
+pub fn workload(name: &str, from: Option<&Path>) -> Result<World> {
+    Ok(match name {
+        "disc10k" => disc10k()?,
+        "disc100k" => tiled(&disc10k()?, &disc10k_law(), 10, 1)?,
+        "disc1m" => tiled(&disc10k()?, &disc10k_law(), 100, 1)?,
+        "oval10k" => oval10k(from)?,
+        "oval100k" => {
+            let (w, law) = oval10k_with_law(from)?;
+            tiled(&w, &law, 5, 2)?
+        }
+        "oval1m" => {
+            let (w, law) = oval10k_with_law(from)?;
+            tiled(&w, &law, 10, 10)?
+        }
+        other => bail!("--workload {other}: unknown (known: {WORKLOADS})"),
+    })
+}
+
+/// `base` copied `nx` × `ny` times side by side, seam to seam, inside four fixed walls around
+/// the whole (the base's box: its walls whose normals are ±x and ±y). Each copy's particles
+/// lie within its own walls, so particles across a seam overlap at most by the two wall
+/// penetrations: the copies stay as quiet as the base. Springs between particles are copied;
+/// wall springs start at zero. Built in about a second for a million particles, never shipped.
+pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World> {
+    let st = base.state();
+    let find = |n: Vec2| {
+        base.walls
+            .iter()
+            .find(|w| (w.normal - n).norm() < 1e-9)
+            .map(|w| w.point)
+            .with_context(|| format!("tiling needs a wall with normal ({}, {})", n.x, n.y))
+    };
+    let (x0, x1) = (find(Vec2::new(1.0, 0.0))?.x, find(Vec2::new(-1.0, 0.0))?.x);
+    let (y0, y1) = (find(Vec2::new(0.0, 1.0))?.y, find(Vec2::new(0.0, -1.0))?.y);
+    let (w, h) = (x1 - x0, y1 - y0);
+    let n = st.particles.x.len();
+    let mut out = st.clone();
+    let p = &mut out.particles;
+    for v in [
+        &mut p.x,
+        &mut p.y,
+        &mut p.angle,
+        &mut p.vx,
+        &mut p.vy,
+        &mut p.omega,
+        &mut p.mass,
+        &mut p.inertia,
+        &mut p.external_fx,
+        &mut p.external_fy,
+    ] {
+        v.clear();
+    }
+    p.shape.clear();
+    out.pairs.clear();
+    out.pair_history.clear();
+    out.wall_history.clear();
+    let q = &st.particles;
+    for cy in 0..ny {
+        for cx in 0..nx {
+            let k = (cy * nx + cx) * n;
+            let (dx, dy) = (cx as f64 * w, cy as f64 * h);
+            p.shape.extend(&q.shape);
+            p.x.extend(q.x.iter().map(|x| x + dx));
+            p.y.extend(q.y.iter().map(|y| y + dy));
+            p.angle.extend(&q.angle);
+            p.vx.extend(&q.vx);
+            p.vy.extend(&q.vy);
+            p.omega.extend(&q.omega);
+            p.mass.extend(&q.mass);
+            p.inertia.extend(&q.inertia);
+            p.external_fx.extend(&q.external_fx);
+            p.external_fy.extend(&q.external_fy);
+            out.pairs
+                .extend(st.pairs.iter().map(|&[a, b]| [a + k as u32, b + k as u32]));
+            out.pair_history.extend(&st.pair_history);
+        }
+    }
+    let friction = base.walls.first().map_or(0.0, |w| w.friction);
+    out.walls = vec![
+        Wall::new(Vec2::new(x0, y0), Vec2::new(0.0, 1.0), friction),
+        Wall::new(
+            Vec2::new(x0, y0 + ny as f64 * h),
+            Vec2::new(0.0, -1.0),
+            friction,
+        ),
+        Wall::new(Vec2::new(x0, y0), Vec2::new(1.0, 0.0), friction),
+        Wall::new(
+            Vec2::new(x0 + nx as f64 * w, y0),
+            Vec2::new(-1.0, 0.0),
+            friction,
+        ),
+    ];
+    World::from_state(
+        base.shapes.clone(),
+        law.build().map_err(|e| anyhow::anyhow!(e))?,
+        &out,
+    )
+    .map_err(|e| anyhow::anyhow!("tiled state: {e}"))
 }
 
 pub fn run(
@@ -121,11 +238,7 @@ pub fn run(
         .num_threads(threads)
         .build()?;
     pool.install(|| {
-        let mut w = match workload {
-            "disc10k" => disc10k()?,
-            "oval10k" => oval10k(from)?,
-            other => bail!("--workload {other}: unknown (known: disc10k, oval10k)"),
-        };
+        let mut w = self::workload(workload, from)?;
         for _ in 0..warmup {
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
@@ -155,4 +268,55 @@ pub fn run(
             peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
         })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn contacts_per_particle(w: &World) -> f64 {
+        let c: usize = w.particles.contacts.iter().map(|&c| c as usize).sum();
+        c as f64 / w.particles.len() as f64
+    }
+
+    /// Copies side by side are nearly as quiet as the base: the seams add no deep overlaps (the
+    /// runaway check would stop the run) and the coordination number stays that of the base.
+    #[test]
+    fn tiled_copies_of_disc10k_behave_like_the_base() {
+        let mut base = disc10k().unwrap();
+        let mut copies = tiled(&base, &disc10k_law(), 3, 1).unwrap();
+        assert_eq!(copies.particles.len(), 3 * base.particles.len());
+        assert_eq!(copies.walls.len(), 4);
+        assert!(
+            (copies.walls[3].point.x - 0.36).abs() < 1e-12,
+            "the right wall closes the third copy"
+        );
+        for _ in 0..50 {
+            base.step().unwrap();
+            copies.step().unwrap();
+        }
+        let (zb, zc) = (contacts_per_particle(&base), contacts_per_particle(&copies));
+        assert!(
+            (zc - zb).abs() < 0.05 * zb,
+            "Z: base {zb:.3}, copies {zc:.3}"
+        );
+        let vmax = copies
+            .particles
+            .vel
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        let vbase = base
+            .particles
+            .vel
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        // the seams' overlaps kick a few particles (measured: 19 mm/s against the base's
+        // 6.3 mm/s after 50 steps), far from a rebuild every step (skin 0.1 mm in 50 µs)
+        assert!(
+            vmax <= 4.0 * vbase,
+            "the copies stay quiet: max speed {vmax} m/s, base {vbase} m/s"
+        );
+    }
 }

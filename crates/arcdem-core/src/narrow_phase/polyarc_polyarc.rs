@@ -156,9 +156,40 @@ pub fn polyarc_polyarc_near_gap(
         mask_b |= (keep as u64) << k;
     }
     if mask_a == 0 || mask_b == 0 {
-        return (Ok(None), 0.0);
+        return (Ok(None), separation_by_arcs(a, b, u));
     }
-    (overlap(a, b, mask_a, mask_b), 0.0)
+    match overlap(a, b, mask_a, mask_b) {
+        Ok(None) => (Ok(None), separation_by_arcs(a, b, u)),
+        other => (other, 0.0),
+    }
+}
+
+/// A separation of two bodies that the centre line does not separate (0 when none is found):
+/// along the line through the centres of A's arc that supports it along `u` and B's arc that
+/// supports it along −u, the closest points' normal when those arcs hold them, refined once.
+/// Any axis gives a valid bound (the bodies are at least that far apart).
+fn separation_by_arcs(a: &[WorldArc], b: &[WorldArc], mut u: Vec2) -> f64 {
+    for _ in 0..2 {
+        let (Some(ia), Some(ib)) = (supporting_arc(a, u), supporting_arc(b, -u)) else {
+            return 0.0;
+        };
+        let d = b[ib].c - a[ia].c;
+        let n = d.norm();
+        if !(n > 0.0) {
+            return 0.0;
+        }
+        u = d / n;
+        let gap = -support(b, -u) - support(a, u);
+        if gap > 0.0 {
+            return gap;
+        }
+    }
+    0.0
+}
+
+/// The arc whose normal range holds `u` (the first, at a junction).
+fn supporting_arc(arcs: &[WorldArc], u: Vec2) -> Option<usize> {
+    arcs.iter().position(|w| w.contains(u))
 }
 
 /// The overlap of the arcs of `a` and `b` selected by the masks: `Ok(None)` when the outlines

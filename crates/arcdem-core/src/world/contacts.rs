@@ -201,10 +201,9 @@ impl World {
                 let (a, b) = (pr[0] as usize, pr[1] as usize);
                 let moved = motion[a] + motion[b];
                 if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
-                    // still provably apart: no contact, no spring (see [`PairGap`])
-                    *rec = ContactRecord::default();
-                    *hist = 0.0;
-                    *pf = PairForce::default();
+                    // still provably apart: no contact, no spring (see [`PairGap`]); the
+                    // record, spring and packed force were cleared when the gap was found
+                    debug_assert!(!rec.active && *hist == 0.0 && !pf.active);
                     return (0.0, k, 0, usize::MAX);
                 }
                 let (r, h, ratio, apart) = this.pair_contact(a, b, *hist, law, disc_fast);
@@ -378,58 +377,51 @@ impl World {
             particles: n,
         };
     }
+}
 
-    pub(super) fn sum_forces(&mut self) {
-        let nw = self.walls.len();
-        let g = self.params.gravity;
-        let (contacts, adj, start, wc, wstart) = (
-            &self.pair_force,
-            &self.adjacency,
-            &self.adjacency_start,
-            &self.wall_contacts,
-            &self.wall_list.start,
-        );
-        let p = &mut self.particles;
-        let (mass, ext) = (&p.mass, &p.external_force);
-        p.force
-            .par_iter_mut()
-            .zip(p.torque.par_iter_mut())
-            .zip(p.contacts.par_iter_mut())
-            .with_min_len(MIN_CHUNK)
-            .enumerate()
-            .for_each(|(i, ((f, m), nc))| {
-                let (mut fs, mut ms, mut count) = (Vec2::ZERO, 0.0, 0u32);
-                if i + 1 < start.len() {
-                    for &e in &adj[start[i] as usize..start[i + 1] as usize] {
-                        let c = &contacts[(e >> 1) as usize];
-                        if !c.active {
-                            continue;
-                        }
-                        let (fi, mi) = if e & 1 == 1 {
-                            (c.force, c.torque_b)
-                        } else {
-                            (-c.force, c.torque_a)
-                        };
-                        fs += fi;
-                        ms += mi;
-                        count += 1;
-                    }
+/// What a particle's force sum reads: the packed pair forces through the adjacency, and the
+/// wall contacts of the wall list. Borrowed beside the particles, whose pass sums and
+/// integrates each particle at once.
+pub(super) struct ForceGather<'a> {
+    pub(super) pairs: &'a [PairForce],
+    pub(super) adjacency: &'a [u32],
+    pub(super) start: &'a [u32],
+    pub(super) walls: &'a [WallContact],
+    pub(super) wall_start: &'a [u32],
+}
+
+impl ForceGather<'_> {
+    /// Particle `i`'s contact force, torque and contact count: its pairs in slot order, then
+    /// its walls in wall order.
+    #[inline]
+    pub(super) fn at(&self, i: usize) -> (Vec2, f64, u32) {
+        let (mut fs, mut ms, mut count) = (Vec2::ZERO, 0.0, 0u32);
+        if i + 1 < self.start.len() {
+            for &e in &self.adjacency[self.start[i] as usize..self.start[i + 1] as usize] {
+                let c = &self.pairs[(e >> 1) as usize];
+                if !c.active {
+                    continue;
                 }
-                let walls = if nw > 0 && i + 1 < wstart.len() {
-                    &wc[wstart[i] as usize..wstart[i + 1] as usize]
+                let (fi, mi) = if e & 1 == 1 {
+                    (c.force, c.torque_b)
                 } else {
-                    &[]
+                    (-c.force, c.torque_a)
                 };
-                for c in walls {
-                    if c.active {
-                        fs += c.force_on_particle;
-                        ms += c.torque_on_particle;
-                        count += 1;
-                    }
+                fs += fi;
+                ms += mi;
+                count += 1;
+            }
+        }
+        if i + 1 < self.wall_start.len() {
+            let range = self.wall_start[i] as usize..self.wall_start[i + 1] as usize;
+            for c in &self.walls[range] {
+                if c.active {
+                    fs += c.force_on_particle;
+                    ms += c.torque_on_particle;
+                    count += 1;
                 }
-                *f = fs + g * mass[i] + ext[i];
-                *m = ms;
-                *nc = count;
-            });
+            }
+        }
+        (fs, ms, count)
     }
 }

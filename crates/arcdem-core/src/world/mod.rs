@@ -278,9 +278,10 @@ impl World {
         self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
         self.wall_contacts(); // narrow phase + contact law, per particle and wall
         self.geometry_failures += self.failures_now; // overlaps whose geometry failed
-        self.sum_forces(); // contacts + walls + gravity + external loads, per particle
         self.move_walls(); // servo control and prescribed wall motion
-        let scan = self.integrate(); // local damping, then central differences
+                           // per particle, in one parallel pass: contacts + walls + gravity + external loads,
+                           // then local damping and central differences, and the scan for the state checks
+        let scan = self.sum_forces_and_integrate();
         self.time += self.params.dt;
         self.step_index += 1;
         self.check_scanned(scan) // non-finite, escaped, failed geometries, runaway overlaps
@@ -331,28 +332,44 @@ impl World {
         &self.arcs[i * self.arc_stride..i * self.arc_stride + k]
     }
 
-    /// Integrate every particle, scanning the new state for the checks (the walls have moved
-    /// already: the escape check is against their new positions).
-    fn integrate(&mut self) -> checks::StateScan {
+    /// Sum every particle's forces (contacts in pair-slot order, walls, gravity, external
+    /// load) and integrate it (local damping, central differences), in one parallel pass, and
+    /// scan the new state for the checks (the walls have moved already: the escape check is
+    /// against their new positions).
+    fn sum_forces_and_integrate(&mut self) -> checks::StateScan {
         let dt = self.params.dt;
+        let g = self.params.gravity;
         let alpha = self.params.local_damping;
         let mode = self.params.damping_mode;
         let frame = self.params.damping_frame;
         let walls = &self.walls;
+        let gather = contacts::ForceGather {
+            pairs: &self.pair_force,
+            adjacency: &self.adjacency,
+            start: &self.adjacency_start,
+            walls: &self.wall_contacts,
+            wall_start: &self.wall_list.start,
+        };
         let p = &mut self.particles;
-        let (force, torque, mass, inertia, contacts) =
-            (&p.force, &p.torque, &p.mass, &p.inertia, &p.contacts);
-        p.pos
+        let (mass, inertia, ext) = (&p.mass, &p.inertia, &p.external_force);
+        p.force
             .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(p.angle.par_iter_mut().zip(p.omega.par_iter_mut()))
+            .zip(p.torque.par_iter_mut().zip(p.contacts.par_iter_mut()))
+            .zip(
+                p.pos
+                    .par_iter_mut()
+                    .zip(p.vel.par_iter_mut())
+                    .zip(p.angle.par_iter_mut().zip(p.omega.par_iter_mut())),
+            )
             .with_min_len(MIN_CHUNK)
             .enumerate()
-            .map(|(i, ((x, v), (th, w)))| {
-                let damp = alpha > 0.0 && mode.applies(contacts[i]);
-                let mut f = force[i];
-                let mut m = torque[i];
-                if damp {
+            .map(|(i, ((force, (torque, nc)), ((x, v), (th, w))))| {
+                let (fs, ms, count) = gather.at(i);
+                *force = fs + g * mass[i] + ext[i];
+                *torque = ms;
+                *nc = count;
+                let (mut f, mut m) = (*force, ms);
+                if alpha > 0.0 && mode.applies(count) {
                     let u = *v - frame.at(*x);
                     f.x += local_damping_force(alpha, f.x, u.x);
                     f.y += local_damping_force(alpha, f.y, u.y);
