@@ -1,7 +1,7 @@
 //! Criterion benches: one oval–oval contact evaluation, and one step of a small oval pack.
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::math::Vec2;
-use arcdem_core::narrow_phase::{polyarc_polyarc, WorldArc};
+use arcdem_core::narrow_phase::{polyarc_polyarc, polyarc_polyarc_near, WorldArc};
 use arcdem_core::shape::{EndArc, Oval};
 use arcdem_core::{World, WorldParams};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -17,6 +17,20 @@ fn narrow_phase(c: &mut Criterion) {
     WorldArc::place(&s, Vec2::new(1.45e-3, 0.3e-3), t.cos(), t.sin(), &mut b);
     c.bench_function("oval_oval_contact", |bch| {
         bch.iter(|| polyarc_polyarc(black_box(&a), black_box(&b)))
+    });
+    let (ca, cb, r) = (Vec2::ZERO, Vec2::new(1.45e-3, 0.3e-3), s.bounding_radius());
+    c.bench_function("oval_oval_contact_near", |bch| {
+        bch.iter(|| polyarc_polyarc_near(black_box(&a), ca, r, black_box(&b), cb, r))
+    });
+    // a contact as in a dense pack: A's end cap pressed 2 µm into B's flank (B turned 90°),
+    // two crossings on one arc pair
+    let mut d = Vec::new();
+    let cd = Vec2::new(1.5e-3 - 2e-6, 0.02e-3);
+    WorldArc::place(&s, cd, 0.0, 1.0, &mut d);
+    let g = polyarc_polyarc(&a, &d);
+    assert!(g.is_some_and(|g| g.crossings == 2), "{g:?}");
+    c.bench_function("oval_oval_small_overlap_near", |bch| {
+        bch.iter(|| polyarc_polyarc_near(black_box(&a), ca, r, black_box(&d), cd, r))
     });
 }
 

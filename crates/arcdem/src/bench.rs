@@ -146,10 +146,14 @@ pub fn workload(name: &str, from: Option<&Path>) -> Result<World> {
 }
 
 /// `base` copied `nx` × `ny` times side by side, seam to seam, inside four fixed walls around
-/// the whole (the base's box: its walls whose normals are ±x and ±y). Each copy's particles
-/// lie within its own walls, so particles across a seam overlap at most by the two wall
-/// penetrations: the copies stay as quiet as the base. Springs between particles are copied;
-/// wall springs start at zero. Built in about a second for a million particles, never shipped.
+/// the whole (the base's box: its walls whose normals are ±x and ±y). Every other copy is the
+/// base's mirror image (across x in odd columns, across y in odd rows), so a seam meets the
+/// mirror image of the wall face it replaces: particles that touched the wall touch their own
+/// twins there, by twice the wall penetration, and nothing slides into the gaps of an unlike
+/// face (plain copies side by side let a settled gravity pack rearrange at every seam and lose
+/// a fifth of its contacts within 1 000 steps). Springs between particles are copied (their
+/// sign turned with the tangent in mirrored copies); wall springs start at zero. Built in
+/// about a second for a million particles, never shipped.
 pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World> {
     let st = base.state();
     let find = |n: Vec2| {
@@ -186,22 +190,37 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
     let q = &st.particles;
     for cy in 0..ny {
         for cx in 0..nx {
-            let k = (cy * nx + cx) * n;
-            let (dx, dy) = (cx as f64 * w, cy as f64 * h);
+            let k = ((cy * nx + cx) * n) as u32;
+            // copy (cx, cy) is the base mirrored across x for odd cx and across y for odd cy,
+            // so that each seam meets the mirror image of the wall face it replaces
+            let (fx, fy) = (cx % 2 == 1, cy % 2 == 1);
+            let (ox, oy) = (x0 + cx as f64 * w, y0 + cy as f64 * h);
+            let sx = |x: f64| if fx { ox + (x1 - x) } else { ox + (x - x0) };
+            let sy = |y: f64| if fy { oy + (y1 - y) } else { oy + (y - y0) };
+            // a mirror reverses the sense of rotation and of every tangent
+            let turn = if fx != fy { -1.0 } else { 1.0 };
             p.shape.extend(&q.shape);
-            p.x.extend(q.x.iter().map(|x| x + dx));
-            p.y.extend(q.y.iter().map(|y| y + dy));
-            p.angle.extend(&q.angle);
-            p.vx.extend(&q.vx);
-            p.vy.extend(&q.vy);
-            p.omega.extend(&q.omega);
+            p.x.extend(q.x.iter().map(|&x| sx(x)));
+            p.y.extend(q.y.iter().map(|&y| sy(y)));
+            p.angle.extend(q.angle.iter().map(|&a| match (fx, fy) {
+                (false, false) => a,
+                (true, false) => std::f64::consts::PI - a,
+                (false, true) => -a,
+                (true, true) => a + std::f64::consts::PI,
+            }));
+            p.vx.extend(q.vx.iter().map(|&v| if fx { -v } else { v }));
+            p.vy.extend(q.vy.iter().map(|&v| if fy { -v } else { v }));
+            p.omega.extend(q.omega.iter().map(|&o| turn * o));
             p.mass.extend(&q.mass);
             p.inertia.extend(&q.inertia);
-            p.external_fx.extend(&q.external_fx);
-            p.external_fy.extend(&q.external_fy);
+            p.external_fx
+                .extend(q.external_fx.iter().map(|&f| if fx { -f } else { f }));
+            p.external_fy
+                .extend(q.external_fy.iter().map(|&f| if fy { -f } else { f }));
             out.pairs
-                .extend(st.pairs.iter().map(|&[a, b]| [a + k as u32, b + k as u32]));
-            out.pair_history.extend(&st.pair_history);
+                .extend(st.pairs.iter().map(|&[a, b]| [a + k, b + k]));
+            out.pair_history
+                .extend(st.pair_history.iter().map(|&hst| turn * hst));
         }
     }
     let friction = base.walls.first().map_or(0.0, |w| w.friction);
@@ -277,6 +296,38 @@ mod tests {
     fn contacts_per_particle(w: &World) -> f64 {
         let c: usize = w.particles.contacts.iter().map(|&c| c as usize).sum();
         c as f64 / w.particles.len() as f64
+    }
+
+    /// One copy is the base itself, bit for bit.
+    #[test]
+    fn a_single_tile_is_the_base() {
+        let mut base = disc10k().unwrap();
+        let mut one = tiled(&base, &disc10k_law(), 1, 1).unwrap();
+        for _ in 0..200 {
+            base.step().unwrap();
+            one.step().unwrap();
+        }
+        assert_eq!(base.state_hash(), one.state_hash());
+    }
+
+    /// A mirrored copy is the base's mirror image: particle k of the copy beside the base sits
+    /// at the base particle's mirror position, and after some steps it still does (to
+    /// round-off: the sums run in another order).
+    #[test]
+    fn the_copy_beside_the_base_is_its_mirror_image() {
+        let base = disc10k().unwrap();
+        let mut two = tiled(&base, &disc10k_law(), 2, 1).unwrap();
+        let n = base.particles.len();
+        for _ in 0..200 {
+            two.step().unwrap();
+        }
+        let worst = (0..n)
+            .map(|i| {
+                let (a, b) = (two.particles.pos[i], two.particles.pos[n + i]);
+                ((0.24 - b.x) - a.x).abs().max((b.y - a.y).abs())
+            })
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "mirror symmetry broken by {worst} m");
     }
 
     /// Copies side by side are nearly as quiet as the base: the seams add no deep overlaps (the
