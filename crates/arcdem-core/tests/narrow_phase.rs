@@ -217,3 +217,35 @@ proptest! {
         prop_assert_eq!(plain, near);
     }
 }
+
+/// A direction that falls between two arcs' normal ranges (their end normals meet only to
+/// round-off) still gets the body's support, at the junction: an unbounded support would
+/// make the separating-axis test call an overlapping pair apart.
+#[test]
+fn support_between_two_arcs_normal_ranges_is_the_junction() {
+    use arcdem_core::narrow_phase::{support, WorldArc};
+    let r = 1e-3;
+    let arc = |a0: f64, a1: f64| {
+        let (s, e) = (Vec2::new(a0.cos(), a0.sin()), Vec2::new(a1.cos(), a1.sin()));
+        WorldArc {
+            c: Vec2::ZERO,
+            r,
+            ir: 1.0 / r,
+            s,
+            e,
+            span: a1 - a0,
+            bc: (s + e) * (0.5 * r),
+            br: r,
+        }
+    };
+    let pi = std::f64::consts::PI;
+    // a circle cut in two halves whose ranges leave a gap of 2e-9 rad at angle π
+    let arcs = [arc(0.0, pi - 1e-9), arc(pi + 1e-9, 2.0 * pi)];
+    let u = Vec2::new(-1.0, 0.0); // in the gap
+    assert!(
+        !arcs.iter().any(|a| a.contains(u)),
+        "the test needs a direction in the gap"
+    );
+    let h = support(&arcs, u);
+    assert!((h - r).abs() < 1e-12 * r, "support {h}, expected {r}");
+}

@@ -152,8 +152,9 @@ pub fn workload(name: &str, from: Option<&Path>) -> Result<World> {
 /// twins there, by twice the wall penetration, and nothing slides into the gaps of an unlike
 /// face (plain copies side by side let a settled gravity pack rearrange at every seam and lose
 /// a fifth of its contacts within 1 000 steps). Springs between particles are copied (their
-/// sign turned with the tangent in mirrored copies); wall springs start at zero. Built in
-/// about a second for a million particles, never shipped.
+/// sign turned with the tangent in mirrored copies); wall springs start at zero. The mirror
+/// maps angles as shapes symmetric about their body axes need (discs, the ovals of the mix).
+/// Built in about a second for a million particles, never shipped.
 pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World> {
     let st = base.state();
     let find = |n: Vec2| {

@@ -1019,31 +1019,41 @@ fn a_pack_stopped_while_stiffening_resumes_bit_for_bit() {
     assert_eq!(a["law"], b["law"]);
 }
 
-/// The shipped paper pack is found by its repository path from any working directory, its fit is
-/// checked under its own (local) free surface — δ = 90° fits, δ = 45° is 3.4 mm short under its
-/// ≈ 250 mm surface —, and a pack at rest under another stiffness than [contact.law] (this one
-/// predates the stiffening) is flagged.
+/// The paper preset starts from the shipped square master pack, found by its repository path
+/// from any working directory; the pre-physics check fits the 240 × 120 mm specimen under the
+/// pack's own (local) free surface at every δ of the paper's Series 1; the pack is at rest
+/// under the preset's [contact.law] (no stiffness warning), and a run under another stiffness
+/// is warned about.
 #[test]
-fn the_shipped_pack_is_found_from_anywhere_and_checked_under_its_own_surface() {
+fn the_shipped_square_pack_fits_every_delta_from_anywhere() {
     let cwd = scratch("elsewhere");
     std::fs::create_dir_all(&cwd).unwrap();
-    let plan = |delta: &str| {
+    let plan = |extra: &[&str]| {
         arcdem()
             .current_dir(&cwd)
-            .args(["run", "--preset", "paper", "--dry-run", "--set"])
-            .arg("pack.file=\"data/paper_pack_f45.json.gz\"")
-            .arg("--set")
-            .arg(format!("specimen.tilt_angle_deg={delta}"))
+            .args(["run", "--preset", "paper", "--dry-run"])
+            .args(extra)
             .output()
             .unwrap()
     };
-    let ok = plan("90");
-    assert_ok(&ok);
-    assert!(String::from_utf8_lossy(&ok.stdout).contains("30000 particles in a 300 mm container"));
+    for delta in [0, 15, 30, 45, 60, 75, 90] {
+        let set = format!("specimen.tilt_angle_deg={delta}");
+        let ok = plan(&["--set", &set]);
+        assert_ok(&ok);
+        let (out, err) = (
+            String::from_utf8_lossy(&ok.stdout),
+            String::from_utf8_lossy(&ok.stderr),
+        );
+        assert!(
+            out.contains("34000 particles in a 285 mm container"),
+            "δ = {delta}: {out}"
+        );
+        assert!(!err.contains("warning"), "δ = {delta}: {err}");
+    }
+    let soft = plan(&["--set", "contact.law.area_stiffness=1e12"]);
+    assert_ok(&soft);
     assert!(
-        String::from_utf8_lossy(&ok.stderr).contains("warning"),
+        String::from_utf8_lossy(&soft.stderr).contains("warning"),
         "no stiffness warning"
     );
-    let err = refused(&plan("45"), "δ = 45° under a 250 mm surface");
-    assert!(err.contains("too low"), "{err}");
 }

@@ -15,6 +15,13 @@ pub fn support(arcs: &[WorldArc], u: Vec2) -> f64 {
         let v = a.circle_support(u);
         best = if a.contains(u) { best.max(v) } else { best };
     }
+    if best == f64::NEG_INFINITY {
+        // `u` fell between two arcs' normal ranges (their end normals meet to round-off, not
+        // exactly): the support point is the junction they share, the arc end furthest along u
+        for a in arcs {
+            best = best.max(a.start_point().dot(u)).max(a.end_point().dot(u));
+        }
+    }
     best
 }
 

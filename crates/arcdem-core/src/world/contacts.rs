@@ -57,6 +57,8 @@ pub(crate) struct WallContact {
 /// than the bound, no point of either body can have closed the gap, so the pair is known to
 /// be apart without evaluating its geometry: it gets the record and spring an evaluation would
 /// give (none, zero), and the results are bitwise those of evaluating it (docs/theory.md §1.4, item 1).
+/// The bounds restart at every neighbour-list rebuild. Poses changed between steps are seen;
+/// a particle's shape changed in place is not (no code does that).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct PairGap {
     pub(crate) bound: f64,
@@ -104,7 +106,8 @@ pub(crate) struct WallList {
     pub(crate) start: Vec<u32>,
     /// Each wall's point and normal when the list was built.
     walls: Vec<(Vec2, Vec2)>,
-    /// The neighbour-list build the candidates were taken from.
+    /// The neighbour-list build the candidates were taken from ([`World`]'s count of
+    /// rebuilds, which never goes back).
     verlet_build: u64,
     /// The particle count then.
     particles: usize,
@@ -136,6 +139,10 @@ impl World {
         let old_hist = std::mem::take(&mut self.history);
         self.neighbours
             .build(&self.particles.pos, &self.particles.bounding);
+        self.verlet_generation += 1;
+        // the motion bounds restart with the pair bounds (kept small, so that round-off in
+        // their running sums stays far below the bounds' margins)
+        self.motion.iter_mut().for_each(|m| *m = 0.0);
         let pairs = &self.neighbours.pairs;
         // carry tangential histories over by merging the two sorted lists
         let mut hist = vec![0.0; pairs.len()];
@@ -209,7 +216,7 @@ impl World {
                 let (r, h, ratio, apart) = this.pair_contact(a, b, *hist, law, disc_fast);
                 let margin = 1e-9 * (this.particles.bounding[a] + this.particles.bounding[b]);
                 let bound = apart * (1.0 - 1e-6) - margin;
-                *gap = if bound > 0.0 {
+                *gap = if bound > 0.0 && bound.is_finite() {
                     PairGap {
                         bound,
                         motion: moved,
@@ -280,7 +287,7 @@ impl World {
         if self.exhaustive
             || self
                 .wall_list
-                .is_stale(&self.walls, self.neighbours.builds, n, self.params.skin)
+                .is_stale(&self.walls, self.verlet_generation, n, self.neighbours.skin)
         {
             self.rebuild_wall_list();
         }
@@ -344,7 +351,7 @@ impl World {
     fn rebuild_wall_list(&mut self) {
         let n = self.particles.len();
         let nw = self.walls.len();
-        let skin = self.params.skin;
+        let skin = self.neighbours.skin; // the rule the reference positions obey
         let reference = self.neighbours.reference();
         let mut slots = Vec::new();
         let mut start = Vec::with_capacity(n + 1);
@@ -373,7 +380,7 @@ impl World {
             slots,
             start,
             walls: self.walls.iter().map(|w| (w.point, w.normal)).collect(),
-            verlet_build: self.neighbours.builds,
+            verlet_build: self.verlet_generation,
             particles: n,
         };
     }

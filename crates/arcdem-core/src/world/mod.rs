@@ -146,6 +146,9 @@ pub struct World {
     motion: Vec<f64>,
     /// Per particle: position and angle when `motion` was last brought up to date.
     last_pose: Vec<(Vec2, f64)>,
+    /// Neighbour-list rebuilds in this world's life (unlike `neighbours.builds`, never reset
+    /// when the list is replaced): what the wall list is keyed on.
+    verlet_generation: u64,
     /// Evaluate every candidate pair and every particle × wall slot every step (no skipping
     /// of pairs known to be apart, no wall list): the reference the shortcuts are tested
     /// against.
@@ -184,6 +187,7 @@ impl World {
             pair_force: Vec::new(),
             motion: Vec::new(),
             last_pose: Vec::new(),
+            verlet_generation: 0,
             exhaustive: false,
             arcs: Vec::new(),
             arc_stride,
@@ -245,16 +249,18 @@ impl World {
         row.bounding = s.bounding_radius();
         row.half_width = s.min_half_width();
         self.particles.push(row);
-        // The neighbour list is rebuilt at the next step (it was built for fewer particles);
-        // its pairs and their tangential springs are kept, so the rebuild carries the springs
-        // of the pairs that persist (the list used to be replaced here, which wiped the static
-        // friction of a whole deposit at every curtain of a pluviation).
+        self.wall_list = WallList::default(); // rebuilt at the next step
+                                              // The neighbour list is rebuilt at the next step (it was built for fewer particles);
+                                              // its pairs and their tangential springs are kept, so the rebuild carries the springs
+                                              // of the pairs that persist (the list used to be replaced here, which wiped the static
+                                              // friction of a whole deposit at every curtain of a pluviation).
         self.particles.len() - 1
     }
 
     /// Add a wall; returns its index.
     pub fn add_wall(&mut self, wall: Wall) -> usize {
         self.wall_history.clear(); // indexed particle × wall: the layout changes
+        self.wall_list = WallList::default();
         self.walls.push(wall);
         self.walls.len() - 1
     }
@@ -269,6 +275,7 @@ impl World {
         self.pair_gap.clear();
         self.pair_force.clear();
         self.wall_history.clear();
+        self.wall_list = WallList::default();
     }
 
     /// Advance one time step. The algorithm, in physical order.
