@@ -951,15 +951,18 @@ fn bench_prints_json() {
 }
 
 /// `--dry-run` checks what a run would check and writes nothing: the paper preset's specimen
-/// fits the master pack it would pour (34 000 particles in 285 mm) at every δ of the paper's
-/// Series 1, the plan names its stages, and a file that cannot be read is refused naming its
-/// key, with no run folder left behind.
+/// fits the master pack it would pour (34 000 particles in 285 mm; `pack.file = ""` asks for a
+/// new pour instead of the shipped pack) at every δ of the paper's Series 1 by the estimate, the
+/// plan names its stages, and a file that cannot be read is refused naming its key, with no run
+/// folder left behind.
 #[test]
 fn dry_run_plans_every_delta_of_the_paper_series_and_writes_nothing() {
     let dir = scratch("dry-run").join("run");
     for delta in ["0", "15", "30", "45", "60", "75", "90"] {
         let out = arcdem()
-            .args(["run", "--preset", "paper", "--dry-run", "--set"])
+            .args(["run", "--preset", "paper", "--dry-run"])
+            .args(["--set", "pack.file=\"\""])
+            .arg("--set")
             .arg(format!("specimen.tilt_angle_deg={delta}"))
             .arg("--out")
             .arg(&dir)
