@@ -55,7 +55,8 @@ struct JobArgs {
 enum Command {
     /// The whole biaxial test: master pack → specimen → consolidation → shearing → outputs.
     Run(JobArgs),
-    /// Only the master pack (pluviation): pack.json, pack.png, pack_rose.png.
+    /// Only the master pack (pluviation): pack.json, pack.png, pack_rose.png (refused when
+    /// pack.file names a saved pack, as the paper preset does: add --set pack.file="").
     Pack(JobArgs),
     /// Master pack, tilt and trim, consolidation: specimen.json, pictures and fabric report.
     Specimen(JobArgs),

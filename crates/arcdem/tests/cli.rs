@@ -1053,6 +1053,14 @@ fn the_shipped_square_pack_fits_every_delta_from_anywhere() {
         );
         assert!(!err.contains("warning"), "δ = {delta}: {err}");
     }
+    // `arcdem pack` pours: on the paper preset it asks for pack.file = "" rather than
+    // silently loading the shipped pack and writing nothing
+    let pack = arcdem()
+        .current_dir(&cwd)
+        .args(["pack", "--preset", "paper", "--dry-run"])
+        .output()
+        .unwrap();
+    assert!(refused(&pack, "arcdem pack on a named pack").contains("pack.file=\"\""));
     let soft = plan(&["--set", "contact.law.area_stiffness=1e12"]);
     assert_ok(&soft);
     assert!(

@@ -198,12 +198,21 @@ impl Pipeline {
             return Ok(Start::Specimen(w, info));
         }
         if !c.pack.file.is_empty() {
+            if goal == Goal::Pack {
+                bail!(
+                    "arcdem pack pours a master pack, but pack.file = {:?} names a saved one (the paper preset names its shipped pack): add --set pack.file=\"\" to pour a new pack",
+                    c.pack.file
+                );
+            }
             let (w, info) = self
                 .load_pack(&resolve_input(&c.pack.file))
-                .with_context(|| format!("pack.file = {:?}", c.pack.file))?;
-            if goal != Goal::Pack {
-                self.check_fit(Some((&w, &info)))?;
-            }
+                .with_context(|| {
+                    format!(
+                        "pack.file = {:?} (a relative path is looked up in the working directory, then in the arcdem repository this binary was built from; --set pack.file=\"\" pours a new pack instead)",
+                        c.pack.file
+                    )
+                })?;
+            self.check_fit(Some((&w, &info)))?;
             return Ok(Start::Pack(w, info));
         }
         if goal != Goal::Pack {
