@@ -247,6 +247,12 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
     .map_err(|e| anyhow::anyhow!("tiled state: {e}"))
 }
 
+/// The coordination number Z: each particle's contact count (walls included), averaged.
+fn contacts_per_particle(w: &World) -> f64 {
+    let c: usize = w.particles.contacts.iter().map(|&c| c as usize).sum();
+    c as f64 / w.particles.len() as f64
+}
+
 pub fn run(
     workload: &str,
     from: Option<&Path>,
@@ -268,12 +274,6 @@ pub fn run(
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let wall = t.elapsed().as_secs_f64();
-        let contacts: usize = w
-            .particles
-            .contacts
-            .iter()
-            .map(|&c| c as usize)
-            .sum::<usize>();
         let n = w.particles.len();
         Ok(BenchResult {
             workload: workload.to_string(),
@@ -282,7 +282,7 @@ pub fn run(
             warmup_steps: warmup,
             threads,
             particle_steps_per_second: n as f64 * steps as f64 / wall,
-            contacts_per_particle: contacts as f64 / n as f64,
+            contacts_per_particle: contacts_per_particle(&w),
             wall_time_s: wall,
             neighbour_rebuilds: w.neighbours.builds - builds0,
             peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
@@ -294,9 +294,8 @@ pub fn run(
 mod tests {
     use super::*;
 
-    fn contacts_per_particle(w: &World) -> f64 {
-        let c: usize = w.particles.contacts.iter().map(|&c| c as usize).sum();
-        c as f64 / w.particles.len() as f64
+    fn max_speed(w: &World) -> f64 {
+        w.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max)
     }
 
     /// One copy is the base itself, bit for bit.
@@ -352,18 +351,7 @@ mod tests {
             (zc - zb).abs() < 0.05 * zb,
             "Z: base {zb:.3}, copies {zc:.3}"
         );
-        let vmax = copies
-            .particles
-            .vel
-            .iter()
-            .map(|v| v.norm())
-            .fold(0.0, f64::max);
-        let vbase = base
-            .particles
-            .vel
-            .iter()
-            .map(|v| v.norm())
-            .fold(0.0, f64::max);
+        let (vmax, vbase) = (max_speed(&copies), max_speed(&base));
         // the seams' overlaps kick a few particles (measured: 19 mm/s against the base's
         // 6.3 mm/s after 50 steps), far from a rebuild every step (skin 0.1 mm in 50 µs)
         assert!(

@@ -122,7 +122,8 @@ pub fn polyarc_polyarc_near_checked(
 }
 
 /// [`polyarc_polyarc_near_checked`], also returning a lower bound on the distance between the
-/// two bodies (m): the separation along the centre line when it separates them, else 0. Two
+/// two bodies (m) when they do not touch: their separation along the centre line, or else along
+/// the axis of [`separation_by_arcs`]; 0 when neither separates them (or they touch). Two
 /// convex bodies are at least as far apart as their separation along any axis.
 pub fn polyarc_polyarc_near_gap(
     a: &[WorldArc],

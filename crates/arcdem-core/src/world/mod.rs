@@ -155,6 +155,9 @@ pub struct World {
     exhaustive: bool,
     arcs: Vec<WorldArc>,
     arc_stride: usize,
+    /// Every shape is a disc: the world arcs are never read (disc–disc and disc–wall use the
+    /// centre), so they are not placed. Fixed with the shapes, like `arc_stride`.
+    all_discs: bool,
     max_depth_ratio: (f64, usize),
     /// Contact geometries that failed so far (see [`World::geometry_failures`]).
     geometry_failures: u64,
@@ -167,6 +170,7 @@ impl World {
     /// An empty world with the given shapes, contact law and parameters.
     pub fn new(shapes: Vec<Polyarc>, law: Box<dyn ContactLaw>, params: WorldParams) -> Self {
         let arc_stride = shapes.iter().map(|s| s.arcs().len()).max().unwrap_or(1);
+        let all_discs = shapes.iter().all(Polyarc::is_disc);
         World {
             particles: Particles::default(),
             shapes,
@@ -191,6 +195,7 @@ impl World {
             exhaustive: false,
             arcs: Vec::new(),
             arc_stride,
+            all_discs,
             max_depth_ratio: (0.0, 0),
             geometry_failures: 0,
             failures_now: 0,
@@ -308,8 +313,7 @@ impl World {
             self.last_pose.push((p.pos[i], p.angle[i]));
         }
         let shapes = &self.shapes;
-        // a world of discs never reads its arcs (disc–disc and disc–wall use the centre)
-        let need_arcs = !shapes.iter().all(Polyarc::is_disc);
+        let need_arcs = !self.all_discs;
         self.arcs
             .par_chunks_mut(stride)
             .zip(
