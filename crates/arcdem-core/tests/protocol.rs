@@ -76,6 +76,7 @@ fn trimmed(tilt: f64, size: f64) -> World {
         width: size,
         height: size,
         wall_friction: 10f64.to_radians().tan(),
+        flexible: Default::default(),
     };
     let centre = specimen::place(&specimen::FreeSurface::of(p, WIDTH), 0.004, &trim).unwrap();
     let mut w =
@@ -281,8 +282,9 @@ fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World,
         density: 7800.0,
         friction: 30f64.to_radians().tan(),
         wall_friction: 10f64.to_radians().tan(),
+        flexible: Default::default(),
     };
-    let mut b = Biaxial::start(params, &mut w);
+    let mut b = Biaxial::start(params, &mut w).unwrap();
     while !b.done {
         b.advance(&mut w, 10_000).unwrap();
     }
@@ -440,8 +442,9 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
         density: 7800.0,
         friction: 0.5,
         wall_friction: 0.2,
+        flexible: Default::default(),
     };
-    let mut ba = Biaxial::start(params, &mut a);
+    let mut ba = Biaxial::start(params, &mut a).unwrap();
     ba.advance(&mut a, 3000).unwrap();
     // save: JSON text of the world and the stage, read back
     let text = serde_json::to_string(&(a.state(), &ba)).unwrap();

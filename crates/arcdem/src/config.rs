@@ -22,11 +22,14 @@ pub fn preset(name: &str) -> Result<&'static str> {
 }
 
 /// Keys that a config file may leave out (they have a default); `--set` may add them.
-pub const OPTIONAL_KEYS: [&str; 4] = [
+pub const OPTIONAL_KEYS: [&str; 7] = [
     "pack.friction_deg",
     "pack.stiffening_time_s",
     "test.ramp_strain",
     "test.local_damping",
+    "test.membrane_probe_ratio",
+    "test.membrane_interval_steps",
+    "test.membrane_hold_max_time_s",
 ];
 
 /// Keys that say only where a test stops, how often it records and how often it checkpoints:
@@ -195,7 +198,8 @@ pub struct SpecimenConfig {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TestConfig {
-    /// `rigid_a` (laterals move up with the bottom platen) or `rigid_b` (laterals free vertically).
+    /// `rigid_a` (laterals move up with the bottom platen), `rigid_b` (laterals free
+    /// vertically) or `flexible` (no laterals: a membrane applies σ3 to the outermost particles).
     #[serde(deserialize_with = "boundary_from_name")]
     pub boundary: Boundary,
     /// Confining pressure σ3 (kPa), also the consolidation pressure.
@@ -221,6 +225,29 @@ pub struct TestConfig {
     /// (docs/experiments/2026-12-14-shear-damping.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Flexible boundary: the probe radius of the membrane's α-shape over the smallest grain's
+    /// half-width (in (0, 1): a gap the smallest grain fits through lets the probe in).
+    #[serde(default = "default_membrane_probe_ratio")]
+    pub membrane_probe_ratio: f64,
+    /// Flexible boundary: detect the membrane chain again every this many steps (and at once
+    /// when a chain edge grows wider than the smallest grain).
+    #[serde(default = "default_membrane_interval_steps")]
+    pub membrane_interval_steps: u64,
+    /// Flexible boundary: the hold under the membrane before shearing ends at the
+    /// consolidation's equilibrium criteria (specimen.stress_tolerance on the platens,
+    /// specimen.unbalanced_ratio, specimen.max_mean_speed_mm_s) or after this simulated time (s).
+    #[serde(default = "default_membrane_hold_max_time_s")]
+    pub membrane_hold_max_time_s: f64,
+}
+
+fn default_membrane_probe_ratio() -> f64 {
+    0.8
+}
+fn default_membrane_interval_steps() -> u64 {
+    500
+}
+fn default_membrane_hold_max_time_s() -> f64 {
+    0.05
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -493,6 +520,16 @@ impl Config {
         if let Some(a) = t.local_damping {
             fraction("test.local_damping", a)?;
         }
+        if !(t.membrane_probe_ratio > 0.0 && t.membrane_probe_ratio < 1.0) {
+            bail!(
+                "test.membrane_probe_ratio must lie in (0, 1) (the probe must pass a gap the smallest grain fits through), got {}",
+                t.membrane_probe_ratio
+            );
+        }
+        if t.membrane_interval_steps == 0 {
+            bail!("test.membrane_interval_steps must be at least 1, got 0");
+        }
+        positive("test.membrane_hold_max_time_s", t.membrane_hold_max_time_s)?;
         let r = &self.run;
         if !(r.time_step_safety > 0.0 && r.time_step_safety <= 1.0) {
             bail!(
@@ -548,11 +585,9 @@ fn boundary_from_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Boundary
     use serde::de::Error;
     let name = String::deserialize(d)?;
     Boundary::parse(&name).ok_or_else(|| {
-        D::Error::custom(if name == "flexible" {
-            "invalid value: test.boundary = \"flexible\" (the membrane) is not implemented yet; use rigid_a or rigid_b".to_string()
-        } else {
-            format!("invalid value: test.boundary must be \"rigid_a\" or \"rigid_b\", got \"{name}\"")
-        })
+        D::Error::custom(format!(
+            "invalid value: test.boundary must be \"rigid_a\", \"rigid_b\" or \"flexible\", got \"{name}\""
+        ))
     })
 }
 

@@ -73,6 +73,7 @@ pub fn draw_world(
     colouring: Colouring,
     title: &str,
     path: &Path,
+    overlay: &[Overlay],
 ) -> Result<()> {
     let [x0, y0, x1, y1] = bounds;
     let thinnest = world
@@ -123,6 +124,16 @@ pub fn draw_world(
             root.draw(&PathElement::new(closed, BLACK.mix(0.6).stroke_width(1)))
                 .map_err(err)?;
         }
+        for o in overlay {
+            let pts: Vec<(i32, i32)> = o.points.iter().map(|q| to_px(q.x, q.y)).collect();
+            let (r, g, b) = o.colour;
+            let width = (o.width * px_w as f64 / 900.0).max(1.0).round() as u32;
+            root.draw(&PathElement::new(
+                pts,
+                RGBColor(r, g, b).stroke_width(width),
+            ))
+            .map_err(err)?;
+        }
         root.draw(&Text::new(
             title.to_string(),
             (12, 4),
@@ -131,6 +142,16 @@ pub fn draw_world(
         .map_err(err)?;
         Ok(())
     })
+}
+
+/// A polyline drawn over the particles of [`draw_world`] (world coordinates, m).
+pub struct Overlay {
+    /// The points, in order.
+    pub points: Vec<arcdem_core::Vec2>,
+    /// Colour (r, g, b).
+    pub colour: (u8, u8, u8),
+    /// Line width in pixels of a 900-pixel-wide picture.
+    pub width: f64,
 }
 
 /// Rose diagram of long-axis orientations (axial data on [0°, 180°), mirrored), `bins` bins.

@@ -11,7 +11,7 @@ use arcdem_core::contact::law::LawSpec;
 use arcdem_core::measure::{friction_angle, ShearStatistics, BOTTOM, LEFT, RIGHT, TOP};
 use arcdem_core::protocol::biaxial::QUASI_STATIC_INERTIAL_NUMBER;
 use arcdem_core::protocol::{Biaxial, ParticleMix};
-use arcdem_core::World;
+use arcdem_core::{Vec2, World};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -118,6 +118,27 @@ pub struct Summary {
     pub time_step_s: f64,
     /// Contact geometries that failed in the specimen (consolidation and shearing).
     pub geometry_failures: u64,
+    /// Area A0 and averaged width A0/H0 at the start of shearing (inside the walls, or inside
+    /// the membrane's polygon after the hold).
+    pub initial_area_mm2: f64,
+    pub initial_mean_width_mm: f64,
+    /// Flexible boundary only (null otherwise): particles that left the specimen through the
+    /// membrane (0 in a sound test), chain detections (of which triggered by a stretched
+    /// edge), particles found beyond the chain at a detection, and the hold before shearing.
+    pub escaped_particles: Option<usize>,
+    pub membrane_detections: Option<u64>,
+    pub membrane_stretched_detections: Option<u64>,
+    pub membrane_crossings: Option<u64>,
+    pub membrane_hold_time_s: Option<f64>,
+    pub membrane_hold_steps: Option<u64>,
+    pub membrane_hold_converged: Option<bool>,
+    pub membrane_hold_platen_stress_error: Option<f64>,
+    /// Void ratio inside the walls before the hold, and inside the membrane at its start and
+    /// end.
+    pub membrane_hold_void_ratio_walls: Option<f64>,
+    pub membrane_hold_void_ratio_start: Option<f64>,
+    pub membrane_hold_void_ratio_end: Option<f64>,
+    pub membrane_hold_height_change_mm: Option<f64>,
     pub wall_time_s: f64,
     pub seed: u64,
 }
@@ -132,6 +153,7 @@ impl Summary {
         let last = rec.last();
         let max_i = s.max_inertial_number;
         let quasi = max_i < QUASI_STATIC_INERTIAL_NUMBER;
+        let hold = b.hold.as_ref();
         Summary {
             peak_stress_ratio_wall: r,
             peak_friction_angle_wall_deg: friction_angle(r).to_degrees(),
@@ -171,6 +193,20 @@ impl Summary {
             steps: world.step_index,
             time_step_s: world.params.dt,
             geometry_failures: world.geometry_failures(),
+            initial_area_mm2: b.area0 * 1e6,
+            initial_mean_width_mm: b.area0 / b.h0 * 1e3,
+            escaped_particles: b.membrane.as_ref().map(|m| m.escaped.len()),
+            membrane_detections: b.membrane.as_ref().map(|m| m.detections),
+            membrane_stretched_detections: b.membrane.as_ref().map(|m| m.stretched_detections),
+            membrane_crossings: b.membrane.as_ref().map(|m| m.crossings),
+            membrane_hold_time_s: hold.map(|h| h.time),
+            membrane_hold_steps: hold.map(|h| h.steps),
+            membrane_hold_converged: hold.map(|h| h.converged),
+            membrane_hold_platen_stress_error: hold.map(|h| h.platen_stress_error),
+            membrane_hold_void_ratio_walls: hold.map(|h| h.area_before / b.solid_area - 1.0),
+            membrane_hold_void_ratio_start: hold.map(|h| h.area_start / b.solid_area - 1.0),
+            membrane_hold_void_ratio_end: hold.map(|h| h.area_end / b.solid_area - 1.0),
+            membrane_hold_height_change_mm: hold.map(|h| (h.height_after - h.height_before) * 1e3),
             wall_time_s: wall,
             seed: c.seed,
         }
@@ -183,7 +219,7 @@ impl Summary {
 }
 
 /// history.csv: one row per record; units in the column names.
-pub const HISTORY_COLUMNS: [&str; 22] = [
+pub const HISTORY_COLUMNS: [&str; 24] = [
     "step",
     "time_s",
     "axial_strain",
@@ -206,6 +242,8 @@ pub const HISTORY_COLUMNS: [&str; 22] = [
     "shear_left_n_per_m",
     "shear_right_n_per_m",
     "damping_power_ratio",
+    "area_mm2",
+    "mean_width_mm",
 ];
 
 /// Write `history.csv` of the shear `b` so far.
@@ -237,6 +275,8 @@ pub fn write_history(path: &Path, b: &Biaxial) -> Result<()> {
                 format!("{:.4e}", r.wall_shear[2]),
                 format!("{:.4e}", r.wall_shear[3]),
                 format!("{:.4e}", r.damping_power_ratio),
+                format!("{:.5}", r.area * 1e6),
+                format!("{:.5}", r.area / r.height * 1e3),
             ]
         })
         .collect();
@@ -276,6 +316,7 @@ pub fn pack_pictures(out: &Path, world: &World, width: f64, info: &PackInfo) -> 
             info.particles, info.fabric_magnitude, info.fabric_direction_deg
         ),
         &out.join("pack.png"),
+        &[],
     )?;
     plots::rose(
         &world.particles.angle,
@@ -300,6 +341,8 @@ pub fn specimen_pictures(out: &Path, world: &World, info: &SpecimenInfo) -> Resu
             info.tilt_angle_deg, info.particles, info.void_ratio, info.fabric_magnitude, info.fabric_direction_deg
         ),
         &out.join("specimen.png"),
+   
+        &[],
     )?;
     plots::draw_world(
         world,
@@ -307,6 +350,7 @@ pub fn specimen_pictures(out: &Path, world: &World, info: &SpecimenInfo) -> Resu
         Colouring::Size,
         &format!("specimen δ = {}°: size classes", info.tilt_angle_deg),
         &out.join("specimen_sizes.png"),
+        &[],
     )?;
     plots::rose(
         &world.particles.angle,
@@ -350,15 +394,62 @@ pub fn shear_pictures(
         None,
         &out.join("curves.png"),
     )?;
+    let (bounds, overlay, what) = match &b.membrane {
+        None => (wall_box(world), Vec::new(), String::new()),
+        Some(m) => {
+            // the particles' extent, the platens, the membrane now (red) and at the start of
+            // shearing (grey)
+            let p = &world.particles;
+            let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
+            for i in 0..p.len() {
+                x0 = x0.min(p.pos[i].x - world.bounding_radius(i));
+                x1 = x1.max(p.pos[i].x + world.bounding_radius(i));
+            }
+            let (yb, yt) = (world.walls[BOTTOM].point.y, world.walls[TOP].point.y);
+            let pad = 0.02 * (x1 - x0);
+            let platen = |y: f64| plots::Overlay {
+                points: vec![Vec2::new(x0 - pad, y), Vec2::new(x1 + pad, y)],
+                colour: (0, 0, 0),
+                width: 3.0,
+            };
+            let mut o = vec![platen(yb), platen(yt)];
+            if !b.outline0.is_empty() {
+                let mut start = b.outline0.clone();
+                start.push(start[0]);
+                o.push(plots::Overlay {
+                    points: start,
+                    colour: (120, 120, 120),
+                    width: 1.5,
+                });
+            }
+            for side in m.sides(world) {
+                o.push(plots::Overlay {
+                    points: side,
+                    colour: (220, 0, 0),
+                    width: 2.0,
+                });
+            }
+            let (a, _) = m.area_centroid(world);
+            (
+                [x0 - pad, yb, x1 + pad, yt],
+                o,
+                format!(
+                    ", membrane in red (grey: at the start of shearing), w̄ = {:.2} mm",
+                    a / (yt - yb) * 1e3
+                ),
+            )
+        }
+    };
     plots::draw_world(
         world,
-        wall_box(world),
+        bounds,
         Colouring::Orientation,
         &format!(
-            "after shearing to ε1 = {:.1} %",
+            "after shearing to ε1 = {:.1} %{what}",
             100.0 * b.axial_strain(world)
         ),
         &out.join("final.png"),
+        &overlay,
     )
 }
 

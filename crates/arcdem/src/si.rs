@@ -6,6 +6,7 @@ use crate::config::Config;
 use anyhow::{anyhow, Result};
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::dynamics::LocalDamping;
+use arcdem_core::protocol::biaxial::FlexibleParams;
 use arcdem_core::protocol::pluviation::Stiffening;
 use arcdem_core::protocol::specimen::Trim;
 use arcdem_core::protocol::{
@@ -169,6 +170,14 @@ pub fn biaxial(c: &Config, mix: &ParticleMix) -> Result<BiaxialParams> {
         density: mix.density,
         friction: friction(c.contact.friction_deg),
         wall_friction: friction(c.contact.wall_friction_deg),
+        flexible: FlexibleParams {
+            probe_ratio: t.membrane_probe_ratio,
+            interval: t.membrane_interval_steps,
+            hold_stress_tolerance: c.specimen.stress_tolerance,
+            hold_unbalanced_ratio: c.specimen.unbalanced_ratio,
+            hold_max_mean_speed: mm(c.specimen.max_mean_speed_mm_s),
+            hold_max_time: t.membrane_hold_max_time_s,
+        },
     })
 }
 

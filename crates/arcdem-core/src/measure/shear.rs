@@ -40,6 +40,10 @@ pub struct BiaxialRecord {
     pub width: f64,
     /// Height H (m).
     pub height: f64,
+    /// Area A (m²): W H inside rigid walls, the membrane's polygon under the flexible
+    /// boundary (absent in records written before it existed: read as 0).
+    #[serde(default)]
+    pub area: f64,
     /// Normal stress of each wall (Pa): bottom, top, left, right.
     pub wall_stress: [f64; 4],
     /// Tangential force of the particles on each wall along its tangent (N/m): bottom, top,

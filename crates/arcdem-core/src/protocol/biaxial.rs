@@ -10,15 +10,47 @@
 //! p = ½(σ1 + σ3), and the unbalanced-force ratio. The loading rate comes from a target
 //! inertial number at p = σ3 unless given: ε̇ = I √(σ3/ρ)/d̄ (GDR MiDi 2004; I < 10⁻³ is
 //! quasi-static).
+//!
+//! **Flexible** (the membrane, docs/theory.md §3.2): the lateral walls of the consolidated
+//! specimen are replaced by a [`Membrane`] that applies σ3 to the outermost particles; the
+//! specimen first re-equilibrates under it (a **hold**: both platens servo-controlled to σ3 ×
+//! the averaged width w̄ = A/H, until the platen stresses are within the tolerance of σ3, the
+//! unbalanced-force ratio and the mean speed below theirs), then the bottom platen moves up as
+//! in the rigid tests. A is the area of the membrane's closed polygon, εv = (A0 − A)/A0,
+//! σ1 = ½(F_top + F_bottom)/w̄, σ3 the applied pressure, and local damping acts relative to
+//! v_x = (x − x̄)(dw̄/dt)/w̄ (x̄ the polygon's centroid), v_y from the platens.
 
 use super::specimen::{set_servo_targets, solid_area};
-use crate::boundary::AxisControl;
+use crate::boundary::{AxisControl, Membrane, MembraneParams};
 use crate::dynamics::LocalDamping;
 pub use crate::measure::shear::BiaxialRecord;
 use crate::measure::shear::{self, ShearStatistics};
 use crate::measure::{coordination_number, friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};
 use crate::{SimError, World};
 use serde::{Deserialize, Serialize};
+
+/// The distance between the platens H (m).
+pub fn platen_distance(world: &World) -> f64 {
+    world.walls[TOP].point.y - world.walls[BOTTOM].point.y
+}
+
+/// The affine velocity field of a membrane specimen: v_y from the platens at their heights,
+/// v_x = (x − x̄) ẇ/w̄ (x̄ the centroid of the polygon, w̄ the averaged width, ẇ its rate).
+pub fn membrane_deformation(
+    world: &World,
+    centre_x: f64,
+    width: f64,
+    width_rate: f64,
+) -> crate::world::VelocityField {
+    let w = &world.walls;
+    let (yb, yt) = (w[BOTTOM].point.y, w[TOP].point.y);
+    let (vb, vt) = (w[BOTTOM].velocity.y, w[TOP].velocity.y);
+    crate::world::VelocityField {
+        v0: crate::Vec2::new(0.0, vb),
+        origin: crate::Vec2::new(centre_x, yb),
+        gradient: [[width_rate / width, 0.0], [0.0, (vt - vb) / (yt - yb)]],
+    }
+}
 
 /// The affine velocity field spanned by the four walls (bottom/top platens set v_y at their
 /// heights, the laterals v_x at theirs): the frame of local damping while shearing.
@@ -46,6 +78,8 @@ pub enum Boundary {
     RigidA,
     /// Lateral walls free to move vertically.
     RigidB,
+    /// No lateral walls: a membrane applies σ3 to the outermost particles.
+    Flexible,
 }
 
 impl Boundary {
@@ -54,6 +88,7 @@ impl Boundary {
         match s {
             "rigid_a" => Some(Boundary::RigidA),
             "rigid_b" => Some(Boundary::RigidB),
+            "flexible" => Some(Boundary::Flexible),
             _ => None,
         }
     }
@@ -62,6 +97,7 @@ impl Boundary {
         match self {
             Boundary::RigidA => "rigid_a",
             Boundary::RigidB => "rigid_b",
+            Boundary::Flexible => "flexible",
         }
     }
 }
@@ -97,6 +133,68 @@ pub struct BiaxialParams {
     pub friction: f64,
     /// Particle–wall friction μ_w.
     pub wall_friction: f64,
+    /// The membrane and its hold (used by [`Boundary::Flexible`] only).
+    #[serde(default)]
+    pub flexible: FlexibleParams,
+}
+
+/// The membrane of a flexible test and the hold before shearing (SI; lengths relative to the
+/// world's grains where named so).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlexibleParams {
+    /// Probe radius of the chain's α-shape over the smallest half-width of the world's shapes
+    /// (< 1: a gap the smallest grain fits through lets the probe in).
+    pub probe_ratio: f64,
+    /// Detect the chain again every this many steps (and at once when an edge grows longer
+    /// than the smallest grain's width).
+    pub interval: u64,
+    /// Hold: platen stresses within this fraction of σ3 …
+    pub hold_stress_tolerance: f64,
+    /// … unbalanced-force ratio below this …
+    pub hold_unbalanced_ratio: f64,
+    /// … and mean particle speed below this (m/s).
+    pub hold_max_mean_speed: f64,
+    /// Start shearing after this simulated time (s) even if the hold has not converged (the
+    /// summary says so).
+    pub hold_max_time: f64,
+}
+
+impl Default for FlexibleParams {
+    fn default() -> Self {
+        FlexibleParams {
+            probe_ratio: 0.8,
+            interval: 500,
+            hold_stress_tolerance: 0.005,
+            hold_unbalanced_ratio: 5e-4,
+            hold_max_mean_speed: 1e-3,
+            hold_max_time: 0.05,
+        }
+    }
+}
+
+/// The membrane hold before shearing: how long it took and what changed.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MembraneHold {
+    /// Simulated time of the hold (s).
+    pub time: f64,
+    /// Steps of the hold.
+    pub steps: u64,
+    /// Reached the equilibrium criteria (else it ran out of `hold_max_time`).
+    pub converged: bool,
+    /// Area inside the walls before (m²).
+    pub area_before: f64,
+    /// Area of the membrane polygon at the start of the hold and at its end (m²).
+    pub area_start: f64,
+    /// … at the end (m²).
+    pub area_end: f64,
+    /// Platen distance before and after (m).
+    pub height_before: f64,
+    /// … after (m).
+    pub height_after: f64,
+    /// Largest |σ_platen − σ3|/σ3 at the end.
+    pub platen_stress_error: f64,
+    /// Unbalanced-force ratio at the end.
+    pub unbalanced_ratio: f64,
 }
 
 impl BiaxialParams {
@@ -130,6 +228,21 @@ pub struct Biaxial {
     pub next_record: f64,
     /// Reached `max_axial_strain`.
     pub done: bool,
+    /// The membrane (flexible boundary only).
+    #[serde(default)]
+    pub membrane: Option<Membrane>,
+    /// Still holding under the membrane before shearing (flexible boundary only).
+    #[serde(default)]
+    pub holding: bool,
+    /// The hold: its start (while holding) and its result.
+    #[serde(default)]
+    pub hold: Option<MembraneHold>,
+    /// Averaged width at the last step and its smoothed rate (m, m/s): the damping frame.
+    #[serde(default)]
+    pub width_track: (f64, f64),
+    /// The membrane's closed polygon at the start of shearing (m; flexible boundary only).
+    #[serde(default)]
+    pub outline0: Vec<crate::Vec2>,
 }
 
 impl super::Stage for Biaxial {
@@ -142,6 +255,17 @@ impl super::Stage for Biaxial {
     }
 
     fn report(&self, world: &World) -> super::Progress {
+        if self.holding {
+            let (err, ubf, speed) = self.hold_state(world);
+            return super::Progress {
+                fraction: 0.0,
+                message: format!(
+                    "membrane hold: platens {:.2} % off σ3, ubf {ubf:.1e}, mean speed {:.2e} mm/s",
+                    100.0 * err,
+                    speed * 1e3
+                ),
+            };
+        }
         super::Progress {
             fraction: self.progress(world),
             message: match self.records.last() {
@@ -158,12 +282,143 @@ impl super::Stage for Biaxial {
 }
 
 impl Biaxial {
-    /// Set the walls for shearing. The first record is taken after the first step, so that a
-    /// specimen loaded from a file (whose last-step wall forces are not saved) records exactly
-    /// what the one still in memory would.
-    pub fn start(params: BiaxialParams, world: &mut World) -> Biaxial {
+    /// Set the walls for shearing (with the flexible boundary: replace the lateral walls by
+    /// the membrane and hold). The first record is taken after the first step of shearing, so
+    /// that a specimen loaded from a file (whose last-step wall forces are not saved) records
+    /// exactly what the one still in memory would. Errors when the membrane cannot be built.
+    pub fn start(params: BiaxialParams, world: &mut World) -> Result<Biaxial, SimError> {
         let ws = WallStresses::of(world);
-        let v = params.strain_rate * ws.height;
+        for wall in world.walls.iter_mut() {
+            wall.friction = params.wall_friction;
+        }
+        world.params.friction = params.friction;
+        world.params.local_damping = params.local_damping;
+        world.params.damping_mode = LocalDamping::All;
+        world.params.gravity = crate::Vec2::ZERO;
+        let mut b = Biaxial {
+            h0: ws.height,
+            area0: ws.area(),
+            solid_area: solid_area(world),
+            platen_speed: 0.0,
+            ramp_time: 0.0,
+            start_time: world.time,
+            records: Vec::new(),
+            next_record: 0.0,
+            done: false,
+            membrane: None,
+            holding: false,
+            hold: None,
+            width_track: (ws.width, 0.0),
+            outline0: Vec::new(),
+            params,
+        };
+        if b.params.boundary == Boundary::Flexible {
+            b.start_hold(world)?;
+        } else {
+            set_servo_targets(world, b.params.pressure);
+            b.start_shear(world);
+        }
+        Ok(b)
+    }
+
+    /// Replace the lateral walls by the membrane; both platens servo to σ3 × w̄.
+    fn start_hold(&mut self, world: &mut World) -> Result<(), SimError> {
+        let f = &self.params.flexible;
+        let smallest = world
+            .shapes
+            .iter()
+            .map(|s| s.min_half_width())
+            .fold(f64::INFINITY, f64::min);
+        let largest = world
+            .shapes
+            .iter()
+            .map(|s| s.bounding_radius())
+            .fold(0.0, f64::max);
+        let mp = MembraneParams {
+            pressure: self.params.pressure,
+            probe_radius: f.probe_ratio * smallest,
+            interval: f.interval,
+            max_gap: 2.0 * smallest,
+            band: 4.0 * largest,
+        };
+        let membrane = Membrane::build(mp, world)?;
+        let ws = WallStresses::of(world);
+        world.truncate_walls(2);
+        let servo = AxisControl::Servo {
+            target: 0.0,
+            relaxation: self.params.relaxation,
+            max_speed: 0.05 * ws.height / f.hold_max_time.max(1e-9),
+            memory: 0.0,
+        };
+        let free = AxisControl::Servo {
+            target: 0.0,
+            relaxation: self.params.relaxation,
+            max_speed: 0.01 * ws.height / f.hold_max_time.max(1e-9),
+            memory: 1e-3,
+        };
+        for k in [BOTTOM, TOP] {
+            world.walls[k].normal_control = servo;
+            world.walls[k].tangential_control = free;
+        }
+        let (area, _) = membrane.area_centroid(world);
+        self.hold = Some(MembraneHold {
+            area_before: ws.area(),
+            area_start: area,
+            height_before: ws.height,
+            steps: world.step_index, // the first step's index until the hold ends
+            ..MembraneHold::default()
+        });
+        self.width_track = (area / ws.height, 0.0);
+        self.membrane = Some(membrane);
+        self.holding = true;
+        self.start_time = world.time;
+        Ok(())
+    }
+
+    /// The hold's equilibrium: (largest platen stress error (each platen's force over its edge
+    /// of the polygon), unbalanced ratio, mean speed of
+    /// the particles with two contacts or more).
+    fn hold_state(&self, world: &World) -> (f64, f64, f64) {
+        let widths = match &self.membrane {
+            Some(m) => m.platen_widths(world),
+            None => [self.width_track.0; 2],
+        };
+        let s = self.params.pressure;
+        let err = [BOTTOM, TOP]
+            .into_iter()
+            .zip(widths)
+            .map(|(k, w)| (world.walls[k].normal_force() / w - s).abs() / s)
+            .fold(0.0, f64::max);
+        let p = &world.particles;
+        let (mut sum, mut n) = (0.0, 0usize);
+        for i in 0..p.len() {
+            if p.contacts[i] >= 2 {
+                sum += p.vel[i].norm();
+                n += 1;
+            }
+        }
+        (err, world.unbalanced_force_ratio(), sum / n.max(1) as f64)
+    }
+
+    /// Start shearing from the present state: H0, A0, the platen speed and its ramp.
+    fn start_shear(&mut self, world: &mut World) {
+        let h = platen_distance(world);
+        let area = self.area(world);
+        let v = self.params.strain_rate * h;
+        self.h0 = h;
+        self.area0 = area;
+        self.platen_speed = v;
+        self.ramp_time = if v > 0.0 {
+            2.0 * self.params.ramp_strain * h / v
+        } else {
+            0.0
+        };
+        self.start_time = world.time;
+        self.holding = false;
+        if let Some(m) = &self.membrane {
+            self.outline0 = m.polygon(world);
+        }
+        let params = &self.params;
         // free to move: zero net tangential force, learning the speed that takes
         let free = |max_speed: f64| AxisControl::Servo {
             target: 0.0,
@@ -184,46 +439,26 @@ impl Biaxial {
         w[TOP].normal_control = AxisControl::Velocity { speed: 0.0 };
         w[BOTTOM].tangential_control = free(v);
         w[TOP].tangential_control = free(v);
-        for k in [LEFT, RIGHT] {
-            w[k].normal_control = lateral;
-            if params.boundary == Boundary::RigidB {
-                // free laterals may move faster than the platen, so that the speed limit
-                // never holds a shear force on them
-                w[k].tangential_control = free(4.0 * v);
+        if params.boundary != Boundary::Flexible {
+            for k in [LEFT, RIGHT] {
+                w[k].normal_control = lateral;
+                if params.boundary == Boundary::RigidB {
+                    // free laterals may move faster than the platen, so that the speed limit
+                    // never holds a shear force on them
+                    w[k].tangential_control = free(4.0 * v);
+                }
             }
         }
-        for wall in w.iter_mut() {
-            wall.friction = params.wall_friction;
-        }
-        world.params.friction = params.friction;
-        world.params.local_damping = params.local_damping;
-        world.params.damping_mode = LocalDamping::All;
-        world.params.gravity = crate::Vec2::ZERO;
-        set_servo_targets(world, params.pressure);
-        let b = Biaxial {
-            h0: ws.height,
-            area0: ws.area(),
-            solid_area: solid_area(world),
-            platen_speed: v,
-            ramp_time: if v > 0.0 {
-                2.0 * params.ramp_strain * ws.height / v
-            } else {
-                0.0
-            },
-            start_time: world.time,
-            records: Vec::new(),
-            next_record: 0.0,
-            done: false,
-            params,
-        };
-        b.set_platen_speed(world);
-        b
+        self.set_platen_speed(world);
     }
 
     /// Fraction of the full platen speed now: the smoothstep s(x) = x²(3 − 2x) of
     /// x = (t − t0)/t_r, so that speed and acceleration start from zero without a jump in the
     /// speed; ∫₀¹ s = ½, so the ramp covers ε_r of axial strain.
     pub fn speed_fraction(&self, world: &World) -> f64 {
+        if self.holding {
+            return 0.0;
+        }
         if self.ramp_time <= 0.0 {
             return 1.0;
         }
@@ -244,9 +479,45 @@ impl Biaxial {
         }
     }
 
-    /// Axial strain now.
+    /// Axial strain now (0 while holding).
     pub fn axial_strain(&self, world: &World) -> f64 {
-        (self.h0 - WallStresses::of(world).height) / self.h0
+        if self.holding {
+            return 0.0;
+        }
+        (self.h0 - platen_distance(world)) / self.h0
+    }
+
+    /// The specimen's area now (m²): inside the walls, or inside the membrane's polygon.
+    pub fn area(&self, world: &World) -> f64 {
+        match &self.membrane {
+            Some(m) => m.area_centroid(world).0,
+            None => WallStresses::of(world).area(),
+        }
+    }
+
+    /// The stresses and dimensions now: from the four walls, or (flexible) from the platens
+    /// and the membrane (width = w̄, σ3 = the pressure, the lateral "wall" stresses are the
+    /// membrane's horizontal resultants over H, σ3 to round-off).
+    pub fn stresses(&self, world: &World) -> WallStresses {
+        let Some(m) = &self.membrane else {
+            return WallStresses::of(world);
+        };
+        let h = platen_distance(world);
+        let w = m.area_centroid(world).0 / h;
+        let [l, r] = m.resultants(world);
+        let wall = [
+            world.walls[BOTTOM].normal_force() / w,
+            world.walls[TOP].normal_force() / w,
+            l.x / h,
+            -r.x / h,
+        ];
+        WallStresses {
+            width: w,
+            height: h,
+            wall,
+            sigma1: 0.5 * (wall[0] + wall[1]),
+            sigma3: self.params.pressure,
+        }
     }
 
     /// Fraction done.
@@ -255,8 +526,8 @@ impl Biaxial {
     }
 
     fn record(&mut self, world: &World) {
-        let ws = WallStresses::of(world);
-        let area = ws.area();
+        let ws = self.stresses(world);
+        let area = self.area(world);
         let p = 0.5 * (ws.sigma1 + ws.sigma3);
         let rate = self.params.strain_rate * self.speed_fraction(world);
         let inertial = if p > 0.0 {
@@ -265,6 +536,15 @@ impl Biaxial {
             f64::INFINITY
         };
         let w = &world.walls;
+        let lateral_shear = match &self.membrane {
+            // the membrane's vertical push on the particles, as the walls' T_left = −F_y,
+            // T_right = +F_y (see `BiaxialRecord::vertical_imbalance`)
+            Some(m) => {
+                let [l, r] = m.resultants(world);
+                [-l.y, r.y]
+            }
+            None => [w[LEFT].tangential_force(), w[RIGHT].tangential_force()],
+        };
         self.records.push(BiaxialRecord {
             step: world.step_index,
             time: world.time - self.start_time,
@@ -287,15 +567,51 @@ impl Biaxial {
             },
             width: ws.width,
             height: ws.height,
+            area,
             wall_stress: ws.wall,
             wall_shear: [
                 w[BOTTOM].tangential_force(),
                 w[TOP].tangential_force(),
-                w[LEFT].tangential_force(),
-                w[RIGHT].tangential_force(),
+                lateral_shear[0],
+                lateral_shear[1],
             ],
         });
         self.next_record += self.params.record_strain;
+    }
+
+    /// Before a membrane step: detect/apply the membrane, track w̄ and its rate, set the
+    /// damping frame (and, while holding, the platens' targets σ3 × w̄).
+    fn membrane_step(&mut self, world: &mut World) -> Result<(), SimError> {
+        let m = self
+            .membrane
+            .as_mut()
+            .expect("a flexible test has a membrane");
+        let detections = m.detections;
+        m.apply(world)?;
+        let redetected = m.detections != detections;
+        let (area, centre) = m.area_centroid(world);
+        let h = platen_distance(world);
+        let w = area / h;
+        let (w_last, rate) = self.width_track;
+        // a detection moves the polygon at once: no rate from that step
+        let raw = if redetected {
+            rate
+        } else {
+            (w - w_last) / world.params.dt
+        };
+        let rate = rate + 1e-3 * (raw - rate);
+        self.width_track = (w, rate);
+        world.params.damping_frame = membrane_deformation(world, centre.x, w, rate);
+        if self.holding {
+            // hydrostatic: each platen carries σ3 × its own edge of the polygon
+            let widths = m.platen_widths(world);
+            for (k, width) in [BOTTOM, TOP].into_iter().zip(widths) {
+                if let AxisControl::Servo { target, .. } = &mut world.walls[k].normal_control {
+                    *target = self.params.pressure * width;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Advance by up to `steps` steps (stops early when done).
@@ -304,12 +620,20 @@ impl Biaxial {
             if self.done {
                 return Ok(());
             }
-            set_servo_targets(world, self.params.pressure);
-            if self.ramp_time > 0.0 {
+            if self.membrane.is_some() {
+                self.membrane_step(world)?;
+            } else {
+                set_servo_targets(world, self.params.pressure);
+                world.params.damping_frame = mean_deformation(world);
+            }
+            if self.ramp_time > 0.0 && !self.holding {
                 self.set_platen_speed(world);
             }
-            world.params.damping_frame = mean_deformation(world);
             world.step()?;
+            if self.holding {
+                self.check_hold(world);
+                continue;
+            }
             let eps = self.axial_strain(world);
             if eps >= self.next_record - 1e-12 || eps >= self.params.max_axial_strain {
                 self.record(world);
@@ -319,6 +643,36 @@ impl Biaxial {
             }
         }
         Ok(())
+    }
+
+    /// While holding, every 100 steps: end the hold (and start shearing) at equilibrium or
+    /// after `hold_max_time`.
+    fn check_hold(&mut self, world: &mut World) {
+        let steps = world.step_index;
+        if steps % 100 != 0 {
+            return;
+        }
+        let f = &self.params.flexible;
+        let (err, ubf, speed) = self.hold_state(world);
+        let converged = err <= f.hold_stress_tolerance
+            && ubf <= f.hold_unbalanced_ratio
+            && speed <= f.hold_max_mean_speed;
+        let elapsed = world.time - self.start_time;
+        if !(converged || elapsed >= f.hold_max_time) {
+            return;
+        }
+        let area = self.area(world);
+        let h = platen_distance(world);
+        if let Some(hold) = self.hold.as_mut() {
+            hold.time = elapsed;
+            hold.steps = steps - hold.steps; // held the first step's index until now
+            hold.converged = converged;
+            hold.area_end = area;
+            hold.height_after = h;
+            hold.platen_stress_error = err;
+            hold.unbalanced_ratio = ubf;
+        }
+        self.start_shear(world);
     }
 
     /// The peak of σ1/σ3 (after the first record): (index, ratio); see [`shear::peak`].

@@ -225,6 +225,20 @@ impl Polyarc {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// Points on the outline (body frame, counter-clockwise) no more than `spacing` apart
+    /// along it: every arc is cut into ⌈r·span/spacing⌉ equal pieces, junctions included. The
+    /// membrane's α-shape samples particles with these (docs/theory.md §3.2).
+    pub fn outline_samples(&self, spacing: f64) -> Vec<Vec2> {
+        let mut pts = Vec::new();
+        for a in &self.arcs {
+            let m = ((a.radius * a.span() / spacing).ceil() as usize).max(1);
+            for i in 0..m {
+                pts.push(a.point(a.start + a.span() * i as f64 / m as f64));
+            }
+        }
+        pts
+    }
+
     /// The outline as a closed polygon (body frame, counter-clockwise), about `n` vertices,
     /// vertices lying exactly on the arcs and every junction included.
     pub fn polygon(&self, n: usize) -> Vec<Vec2> {

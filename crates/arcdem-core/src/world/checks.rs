@@ -60,6 +60,14 @@ pub enum SimError {
         /// the other side of it
         other: Contactee,
     },
+    /// The flexible membrane cannot be built or followed.
+    #[error("step {step}: {why}")]
+    Membrane {
+        /// step index
+        step: u64,
+        /// what is wrong
+        why: String,
+    },
     /// An overlap grew beyond the allowed fraction of the smaller particle's half-width.
     #[error("step {step}: runaway overlap {ratio:.3} × half-width at particle {particle} (time step too large or stiffness too low?)")]
     RunawayOverlap {

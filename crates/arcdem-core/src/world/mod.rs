@@ -270,6 +270,24 @@ impl World {
         self.walls.len() - 1
     }
 
+    /// Remove every wall from index `n` on (the flexible boundary takes the lateral walls
+    /// away). The tangential springs of the walls kept stay with them.
+    pub fn truncate_walls(&mut self, n: usize) {
+        let nw = self.walls.len();
+        if n >= nw {
+            return;
+        }
+        if !self.wall_history.is_empty() {
+            let old = std::mem::take(&mut self.wall_history);
+            self.wall_history = (0..self.particles.len())
+                .flat_map(|i| (0..n).map(move |w| (i, w)))
+                .map(|(i, w)| old.get(i * nw + w).copied().unwrap_or(0.0))
+                .collect();
+        }
+        self.wall_list = WallList::default();
+        self.walls.truncate(n);
+    }
+
     /// Remove the particles for which `keep` is false (ids are compacted; histories reset).
     pub fn retain_particles(&mut self, keep: impl Fn(usize) -> bool) {
         let idx: Vec<usize> = (0..self.particles.len()).filter(|&i| keep(i)).collect();
@@ -362,7 +380,8 @@ impl World {
             wall_start: &self.wall_list.start,
         };
         let p = &mut self.particles;
-        let (mass, inertia, ext) = (&p.mass, &p.inertia, &p.external_force);
+        let (mass, inertia) = (&p.mass, &p.inertia);
+        let (ext, ext_torque) = (&p.external_force, &p.external_torque);
         p.force
             .par_iter_mut()
             .zip(p.torque.par_iter_mut().zip(p.contacts.par_iter_mut()))
@@ -377,6 +396,7 @@ impl World {
             .map(|(i, ((force, (torque, nc)), ((x, v), (th, w))))| {
                 let (fs, ms, count) = gather.at(i);
                 *force = fs + g * mass[i] + ext[i];
+                let ms = ms + ext_torque[i];
                 *torque = ms;
                 *nc = count;
                 let (mut f, mut m) = (*force, ms);

@@ -72,6 +72,9 @@ particle_arrays! {
     pub torque: f64 = 0.0,
     /// Extra force applied each step (N/m), e.g. membrane pressure; cleared by nobody.
     pub external_force: Vec2 = Vec2::ZERO,
+    /// Extra torque applied each step (N·m/m), e.g. membrane pressure acting off the centroid;
+    /// cleared by nobody.
+    pub external_torque: f64 = 0.0,
     /// Number of contacts (particles and walls) in the last step.
     pub contacts: u32 = 0,
     /// Bounding radius of the particle's shape (m), cached from the shape.
@@ -105,6 +108,7 @@ impl Particles {
             inertia: self.inertia.clone(),
             external_fx: self.external_force.iter().map(|q| q.x).collect(),
             external_fy: self.external_force.iter().map(|q| q.y).collect(),
+            external_torque: self.external_torque.clone(),
         }
     }
 }
@@ -136,12 +140,15 @@ pub struct ParticleState {
     pub external_fx: Vec<f64>,
     /// External force y (N/m).
     pub external_fy: Vec<f64>,
+    /// External torque (N·m/m); absent (empty) in files written before it existed, read as 0.
+    #[serde(default)]
+    pub external_torque: Vec<f64>,
 }
 
 impl ParticleState {
     /// The length of every array, by name.
-    pub fn lengths(&self) -> [(&'static str, usize); 11] {
-        [
+    pub fn lengths(&self) -> Vec<(&'static str, usize)> {
+        let mut v = vec![
             ("shape", self.shape.len()),
             ("x", self.x.len()),
             ("y", self.y.len()),
@@ -153,7 +160,11 @@ impl ParticleState {
             ("inertia", self.inertia.len()),
             ("external_fx", self.external_fx.len()),
             ("external_fy", self.external_fy.len()),
-        ]
+        ];
+        if !self.external_torque.is_empty() {
+            v.push(("external_torque", self.external_torque.len()));
+        }
+        v
     }
 
     /// Row `i` of the saved arrays, at rest otherwise (the shape's cached data is filled in
@@ -168,6 +179,7 @@ impl ParticleState {
             inertia: self.inertia[i],
             shape: self.shape[i],
             external_force: Vec2::new(self.external_fx[i], self.external_fy[i]),
+            external_torque: self.external_torque.get(i).copied().unwrap_or(0.0),
             ..ParticleRow::at_rest()
         }
     }
@@ -191,6 +203,7 @@ mod tests {
                 inertia: 0.5 + f,
                 shape: i,
                 external_force: Vec2::new(7.0, -f),
+                external_torque: 0.25 * f,
                 ..ParticleRow::at_rest()
             });
         }

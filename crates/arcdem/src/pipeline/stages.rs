@@ -215,7 +215,8 @@ impl Pipeline {
     ) -> Result<Outcome> {
         let biaxial = match resumed {
             Some(b) => b,
-            None => Biaxial::start(si::biaxial(&self.cfg, &self.mix)?, &mut world),
+            None => Biaxial::start(si::biaxial(&self.cfg, &self.mix)?, &mut world)
+                .map_err(|e| anyhow!("shearing could not start: {e}"))?,
         };
         let mut shearing = Shearing { specimen, biaxial };
         let ok = self.drive(goal, &mut world, &mut shearing, &self.law)?;
