@@ -341,7 +341,6 @@ pub fn specimen_pictures(out: &Path, world: &World, info: &SpecimenInfo) -> Resu
             info.tilt_angle_deg, info.particles, info.void_ratio, info.fabric_magnitude, info.fabric_direction_deg
         ),
         &out.join("specimen.png"),
-   
         &[],
     )?;
     plots::draw_world(
