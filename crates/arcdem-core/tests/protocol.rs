@@ -76,7 +76,6 @@ fn trimmed(tilt: f64, size: f64) -> World {
         width: size,
         height: size,
         wall_friction: 10f64.to_radians().tan(),
-        flexible: Default::default(),
     };
     let centre = specimen::place(&specimen::FreeSurface::of(p, WIDTH), 0.004, &trim).unwrap();
     let mut w =
@@ -368,6 +367,7 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
                     );
                 }
             }
+            Boundary::Flexible => unreachable!("the membrane has its own test"),
         }
         // contraction first, and a peak that obeys sin φ = (R − 1)/(R + 1)
         let early: Vec<f64> = b
@@ -629,4 +629,143 @@ fn the_paper_specimen_fits_a_square_pack_at_every_delta_of_the_series() {
     let e = specimen::place(&low, 0.002, &trim).unwrap_err().to_string();
     // needs 268.3 + 4 mm of height, has 265: 7.3 mm short
     assert!(e.contains("7.3 mm too low"), "{e}");
+}
+
+/// Flexible boundary checks at one moment: every centroid inside the membrane's polygon, the
+/// chain continuous (no edge wider than the smallest grain, past the step it moved in), and
+/// the polygon the specimen's envelope: its area agrees with A_s/(1 − n), the solid fraction
+/// 1 − n measured by rasterising the particles inside it (pitch 0.05 mm), within 1 %
+/// (particles drawn as 96-gons, overlaps counted once).
+fn check_membrane(w: &World, b: &Biaxial) -> f64 {
+    use arcdem_core::boundary::inside_polygon;
+    let m = b.membrane.as_ref().unwrap();
+    let poly = m.polygon(w);
+    for i in 0..w.particles.len() {
+        assert!(
+            inside_polygon(&poly, w.particles.pos[i]),
+            "particle {i} outside the membrane at step {}",
+            w.step_index
+        );
+    }
+    assert!(m.longest_edge(w) <= 1.05 * m.params.max_gap);
+    let (area, _) = m.area_centroid(w);
+    let pitch = 0.05e-3;
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for q in &poly {
+        (x0, y0, x1, y1) = (x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y));
+    }
+    let (nx, ny) = (
+        ((x1 - x0) / pitch) as usize + 1,
+        ((y1 - y0) / pitch) as usize + 1,
+    );
+    let mut covered = vec![false; nx * ny];
+    let p = &w.particles;
+    for i in 0..p.len() {
+        let outline: Vec<Vec2> = w.shapes[p.shape[i] as usize]
+            .polygon(96)
+            .into_iter()
+            .map(|q| p.pos[i] + q.rotate(p.angle[i]))
+            .collect();
+        let r = w.bounding_radius(i);
+        let (i0, i1) = (
+            ((p.pos[i].x - r - x0) / pitch).max(0.0) as usize,
+            ((p.pos[i].x + r - x0) / pitch) as usize + 1,
+        );
+        let (j0, j1) = (
+            ((p.pos[i].y - r - y0) / pitch).max(0.0) as usize,
+            ((p.pos[i].y + r - y0) / pitch) as usize + 1,
+        );
+        for j in j0..j1.min(ny) {
+            for k in i0..i1.min(nx) {
+                let q = Vec2::new(x0 + k as f64 * pitch, y0 + j as f64 * pitch);
+                if !covered[j * nx + k] && inside_polygon(&outline, q) {
+                    covered[j * nx + k] = true;
+                }
+            }
+        }
+    }
+    let (mut inside, mut solid) = (0usize, 0usize);
+    for j in 0..ny {
+        for k in 0..nx {
+            let q = Vec2::new(x0 + k as f64 * pitch, y0 + j as f64 * pitch);
+            if inside_polygon(&poly, q) {
+                inside += 1;
+                solid += covered[j * nx + k] as usize;
+            }
+        }
+    }
+    let fraction = solid as f64 / inside as f64;
+    let envelope = b.solid_area / fraction;
+    let err = (area - envelope) / envelope;
+    assert!(
+        err.abs() < 0.01,
+        "polygon {area:.4e} m² against A_s/(1 − n) = {envelope:.4e} m²"
+    );
+    err
+}
+
+#[test]
+fn the_membrane_holds_sigma3_and_shears_to_20_percent_without_losing_a_particle() {
+    use arcdem_core::protocol::biaxial::platen_distance;
+    let (w0, _) = consolidated();
+    let m = mix();
+    let mut w = World::from_state(
+        m.shapes().unwrap(),
+        LawSpec::default().build().unwrap(),
+        &w0.state(),
+    )
+    .unwrap();
+    let params = BiaxialParams {
+        ramp_strain: 0.005,
+        boundary: Boundary::Flexible,
+        pressure: 1e5,
+        max_axial_strain: 0.2,
+        strain_rate: BiaxialParams::strain_rate_for(1e-3, 1e5, 7800.0, m.mean_size().unwrap()),
+        relaxation: 0.5,
+        local_damping: 0.7,
+        record_strain: 0.005,
+        mean_size: m.mean_size().unwrap(),
+        density: 7800.0,
+        friction: 30f64.to_radians().tan(),
+        wall_friction: 10f64.to_radians().tan(),
+        flexible: Default::default(),
+    };
+    let mut b = Biaxial::start(params, &mut w).unwrap();
+    assert_eq!(w.walls.len(), 2, "the lateral walls are replaced");
+    while b.holding {
+        b.advance(&mut w, 1000).unwrap();
+    }
+    // the hold: in equilibrium under the membrane, each platen at σ3 within the tolerance
+    let hold = b.hold.clone().unwrap();
+    assert!(hold.converged, "{hold:?}");
+    assert!(hold.platen_stress_error <= 0.005 && hold.unbalanced_ratio <= 5e-4);
+    let mem = b.membrane.as_ref().unwrap();
+    let h = platen_distance(&w);
+    let [fl, fr] = mem.resultants(&w);
+    assert!((fl.x - 1e5 * h).abs() < 1e-12 * 1e5 * h, "left {fl:?}");
+    assert!((fr.x + 1e5 * h).abs() < 1e-12 * 1e5 * h, "right {fr:?}");
+    check_membrane(&w, &b);
+    // shearing: the checks every 2 % of axial strain
+    let mut next = 0.02;
+    let mut worst: f64 = 0.0;
+    while !b.done {
+        b.advance(&mut w, 2000).unwrap();
+        if b.axial_strain(&w) >= next || b.done {
+            worst = worst.max(check_membrane(&w, &b).abs());
+            next += 0.02;
+        }
+    }
+    let mem = b.membrane.as_ref().unwrap();
+    assert!(mem.escaped.is_empty(), "escaped {:?}", mem.escaped);
+    assert!(mem.detections > 10);
+    // σ3 is the pressure itself, the lateral resultants read it back
+    for r in &b.records {
+        assert_eq!(r.sigma3, 1e5);
+        assert!((r.wall_stress[2] - 1e5).abs() < 1e-6 && (r.wall_stress[3] - 1e5).abs() < 1e-6);
+        assert!((r.area / r.height - r.width).abs() < 1e-12);
+    }
+    eprintln!(
+        "worst envelope error {worst:.4}, {} detections",
+        mem.detections
+    );
 }
