@@ -177,6 +177,7 @@ pub fn biaxial(c: &Config, mix: &ParticleMix) -> Result<BiaxialParams> {
             hold_unbalanced_ratio: c.specimen.unbalanced_ratio,
             hold_max_mean_speed: mm(c.specimen.max_mean_speed_mm_s),
             hold_max_time: t.membrane_hold_max_time_s,
+            hold_local_damping: c.run.local_damping,
         },
     })
 }

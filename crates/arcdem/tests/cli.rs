@@ -1068,3 +1068,84 @@ fn the_shipped_square_pack_fits_every_delta_from_anywhere() {
         "no stiffness warning"
     );
 }
+
+/// The flexible boundary from the full run's specimen: its outputs (the membrane's summary
+/// keys, area and mean width in history.csv, the picture), and the run stopped in the hold
+/// under the membrane and, separately, in the middle of shearing, each resumed to the same
+/// history.csv and summary.json as the uninterrupted run.
+#[test]
+fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
+    let flex = "test.boundary=\"flexible\"";
+    let dir = root().join("flex-full");
+    run_ok(
+        &tiny(&["run", "--quiet", "--set", specimen_gz(), "--set", flex]),
+        &dir,
+    );
+    let s = json(dir.join("summary.json"));
+    assert_eq!(s["boundary"], "flexible");
+    assert_eq!(s["escaped_particles"], 0);
+    assert_eq!(s["membrane_hold_converged"], true);
+    assert!(s["membrane_detections"].as_u64().unwrap() >= 2);
+    assert!(s["membrane_hold_platen_stress_error"].as_f64().unwrap() <= 0.005);
+    let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    let header: Vec<&str> = history.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (a, w, h, s3) = (
+        col("area_mm2"),
+        col("mean_width_mm"),
+        col("height_mm"),
+        col("sigma3_wall_kpa"),
+    );
+    let rows: Vec<Vec<f64>> = history
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    for r in &rows {
+        assert!((r[a] / r[h] - r[w]).abs() < 1e-4 * r[w]);
+        assert_eq!(r[s3], 200.0);
+    }
+    assert!(dir.join("final.png").is_file());
+    // the resumed runs
+    let first = rows[0][0] as u64;
+    let hold = s["membrane_hold_steps"].as_u64().unwrap();
+    let last = s["steps"].as_u64().unwrap();
+    for (name, stop) in [
+        ("flex-hold", first - hold / 2),
+        ("flex-shear", (first + last) / 2),
+    ] {
+        let d = root().join(name);
+        let stop = stop.to_string();
+        run_stopped(
+            &tiny(&[
+                "run",
+                "--quiet",
+                "--set",
+                specimen_gz(),
+                "--set",
+                flex,
+                "--stop-at-step",
+                &stop,
+            ]),
+            &d,
+        );
+        let out = arcdem()
+            .arg("resume")
+            .arg("--quiet")
+            .arg(&d)
+            .output()
+            .unwrap();
+        assert_ok(&out);
+        assert_eq!(
+            std::fs::read_to_string(d.join("history.csv")).unwrap(),
+            history,
+            "{name}: the resumed run differs from the uninterrupted one"
+        );
+        let s2 = json(d.join("summary.json"));
+        for (k, v) in s.as_object().unwrap() {
+            if k != "wall_time_s" {
+                assert_eq!(&s2[k], v, "{name}: summary.json {k}");
+            }
+        }
+    }
+}

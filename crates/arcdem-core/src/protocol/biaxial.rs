@@ -157,6 +157,14 @@ pub struct FlexibleParams {
     /// Start shearing after this simulated time (s) even if the hold has not converged (the
     /// summary says so).
     pub hold_max_time: f64,
+    /// Local damping α during the hold (an equilibration, like consolidation's; shearing
+    /// then uses `BiaxialParams::local_damping`).
+    #[serde(default = "default_hold_damping")]
+    pub hold_local_damping: f64,
+}
+
+fn default_hold_damping() -> f64 {
+    0.7
 }
 
 impl Default for FlexibleParams {
@@ -168,6 +176,7 @@ impl Default for FlexibleParams {
             hold_unbalanced_ratio: 5e-4,
             hold_max_mean_speed: 1e-3,
             hold_max_time: 0.05,
+            hold_local_damping: default_hold_damping(),
         }
     }
 }
@@ -342,6 +351,7 @@ impl Biaxial {
             band: 4.0 * largest,
         };
         let membrane = Membrane::build(mp, world)?;
+        world.params.local_damping = f.hold_local_damping;
         let ws = WallStresses::of(world);
         world.truncate_walls(2);
         let servo = AxisControl::Servo {
@@ -415,6 +425,7 @@ impl Biaxial {
         };
         self.start_time = world.time;
         self.holding = false;
+        world.params.local_damping = self.params.local_damping;
         if let Some(m) = &self.membrane {
             self.outline0 = m.polygon(world);
         }
