@@ -192,15 +192,14 @@ fn band_of(world: &World, refs: &[Vec2], depth: f64) -> Vec<bool> {
         .collect()
 }
 
+/// The left and right chains.
+type Chains = (Vec<Node>, Vec<Node>);
+
 /// Trace the two chains: the α-shape of the outlines of the particles with `sampled` set
 /// (and of the platens), the others being solid by their centroids. Err(why) when no chain
 /// from platen to platen exists on a side; Ok(None) when the probe reached a deep particle
 /// (the band was too thin: sample everything).
-fn trace(
-    world: &World,
-    sampled: &[bool],
-    probe: f64,
-) -> Result<Option<(Vec<Node>, Vec<Node>)>, String> {
+fn trace(world: &World, sampled: &[bool], probe: f64) -> Result<Option<Chains>, String> {
     let (yb, yt) = platens(world)?;
     let spacing = 1.5 * probe;
     let outlines: Vec<Vec<Vec2>> = world

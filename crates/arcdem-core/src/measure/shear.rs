@@ -176,6 +176,7 @@ mod tests {
             damping_power_ratio: if k == 0 { 9.0 } else { 0.1 * k as f64 },
             width: 0.1,
             height: 0.2,
+            area: 0.0,
             wall_stress: [sigma1 + 0.5 * d, sigma1 - 0.5 * d, sigma3, sigma3],
             wall_shear: [0.0; 4],
         }

@@ -660,7 +660,7 @@ impl Biaxial {
     /// after `hold_max_time`.
     fn check_hold(&mut self, world: &mut World) {
         let steps = world.step_index;
-        if steps % 100 != 0 {
+        if !steps.is_multiple_of(100) {
             return;
         }
         let f = &self.params.flexible;

@@ -88,6 +88,7 @@ enum Start {
 }
 
 /// How a pipeline ended.
+#[allow(clippy::large_enum_variant)] // one per run, never in a collection
 pub enum Outcome {
     Pack(PackInfo),
     Specimen(SpecimenInfo),
