@@ -178,6 +178,7 @@ pub fn biaxial(c: &Config, mix: &ParticleMix) -> Result<BiaxialParams> {
             hold_max_mean_speed: mm(c.specimen.max_mean_speed_mm_s),
             hold_max_time: t.membrane_hold_max_time_s,
             hold_local_damping: c.run.local_damping,
+            hold_max_wall_speed: mm(c.specimen.max_wall_speed_mm_s),
         },
     })
 }

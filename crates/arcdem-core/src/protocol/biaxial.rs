@@ -14,7 +14,7 @@
 //! **Flexible** (the membrane, docs/theory.md §3.2): the lateral walls of the consolidated
 //! specimen are replaced by a [`Membrane`] that applies σ3 to the outermost particles; the
 //! specimen first re-equilibrates under it (a **hold**: both platens servo-controlled to σ3 ×
-//! the averaged width w̄ = A/H, until the platen stresses are within the tolerance of σ3, the
+//! their own edge of the membrane's polygon and fixed horizontally, as in consolidation, until the platen stresses are within the tolerance of σ3, the
 //! unbalanced-force ratio and the mean speed below theirs), then the bottom platen moves up as
 //! in the rigid tests. A is the area of the membrane's closed polygon, εv = (A0 − A)/A0,
 //! σ1 = ½(F_top + F_bottom)/w̄, σ3 the applied pressure, and local damping acts relative to
@@ -161,6 +161,13 @@ pub struct FlexibleParams {
     /// then uses `BiaxialParams::local_damping`).
     #[serde(default = "default_hold_damping")]
     pub hold_local_damping: f64,
+    /// Speed limit of the platens' servo during the hold (m/s).
+    #[serde(default = "default_hold_wall_speed")]
+    pub hold_max_wall_speed: f64,
+}
+
+fn default_hold_wall_speed() -> f64 {
+    0.05
 }
 
 fn default_hold_damping() -> f64 {
@@ -177,6 +184,7 @@ impl Default for FlexibleParams {
             hold_max_mean_speed: 1e-3,
             hold_max_time: 0.05,
             hold_local_damping: default_hold_damping(),
+            hold_max_wall_speed: default_hold_wall_speed(),
         }
     }
 }
@@ -330,7 +338,7 @@ impl Biaxial {
         Ok(b)
     }
 
-    /// Replace the lateral walls by the membrane; both platens servo to σ3 × w̄.
+    /// Replace the lateral walls by the membrane; both platens servo to σ3 × their polygon edge.
     fn start_hold(&mut self, world: &mut World) -> Result<(), SimError> {
         let f = &self.params.flexible;
         let smallest = world
@@ -354,21 +362,18 @@ impl Biaxial {
         world.params.local_damping = f.hold_local_damping;
         let ws = WallStresses::of(world);
         world.truncate_walls(2);
+        // the platens as in consolidation: servo-controlled along their normal, fixed along
+        // their tangent (free platens let the whole specimen drift sideways: a neutral mode,
+        // measured at 50 mm/s on the paper-size specimen)
         let servo = AxisControl::Servo {
             target: 0.0,
             relaxation: self.params.relaxation,
-            max_speed: 0.05 * ws.height / f.hold_max_time.max(1e-9),
+            max_speed: f.hold_max_wall_speed,
             memory: 0.0,
-        };
-        let free = AxisControl::Servo {
-            target: 0.0,
-            relaxation: self.params.relaxation,
-            max_speed: 0.01 * ws.height / f.hold_max_time.max(1e-9),
-            memory: 1e-3,
         };
         for k in [BOTTOM, TOP] {
             world.walls[k].normal_control = servo;
-            world.walls[k].tangential_control = free;
+            world.walls[k].tangential_control = AxisControl::Velocity { speed: 0.0 };
         }
         let (area, _) = membrane.area_centroid(world);
         self.hold = Some(MembraneHold {
