@@ -233,7 +233,16 @@ fn a_membrane_that_cannot_be_built_says_why_and_names_the_step() {
     let (mut w, _) = lattice();
     w.walls[1].point.y += 5.0 * R;
     let e = Membrane::build(params(), &w).unwrap_err().to_string();
-    assert!(e.contains("cannot be built") && e.contains("platen"), "{e}");
+    assert!(
+        e.contains("cannot be built") && e.contains("lost contact with it"),
+        "{e}"
+    );
+    // the bottom platen dropped away: the outline runs down from the top platen and never
+    // reaches it
+    let (mut w, _) = lattice();
+    w.walls[0].point.y -= 5.0 * R;
+    let e = Membrane::build(params(), &w).unwrap_err().to_string();
+    assert!(e.contains("0 runs from platen to platen"), "{e}");
     // a side of too few particles
     let shapes = vec![Polyarc::disc(R).unwrap()];
     let mut w = World::new(

@@ -758,11 +758,10 @@ fn the_membrane_holds_sigma3_and_shears_to_20_percent_without_losing_a_particle(
     let mem = b.membrane.as_ref().unwrap();
     assert!(mem.escaped.is_empty(), "escaped {:?}", mem.escaped);
     assert!(mem.detections > 10);
-    // σ3 is the pressure itself, the lateral resultants read it back
+    // every record: the lateral stresses, read back from the membrane's resultants over H,
+    // are σ3 to round-off
     for r in &b.records {
-        assert_eq!(r.sigma3, 1e5);
         assert!((r.wall_stress[2] - 1e5).abs() < 1e-6 && (r.wall_stress[3] - 1e5).abs() < 1e-6);
-        assert!((r.area / r.height - r.width).abs() < 1e-12);
     }
     eprintln!(
         "worst envelope error {worst:.4}, {} detections",

@@ -1090,20 +1090,30 @@ fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
     let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
     let header: Vec<&str> = history.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (a, w, h, s3) = (
+    let (a, w, h, ev) = (
         col("area_mm2"),
         col("mean_width_mm"),
         col("height_mm"),
-        col("sigma3_wall_kpa"),
+        col("volumetric_strain"),
     );
+    let (sl, sr) = (col("sigma_left_kpa"), col("sigma_right_kpa"));
+    let a0 = s["initial_area_mm2"].as_f64().unwrap();
     let rows: Vec<Vec<f64>> = history
         .lines()
         .skip(1)
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect();
     for r in &rows {
+        // the columns agree with each other and with the summary's A0; the membrane's
+        // resultants give σ3 on each side
         assert!((r[a] / r[h] - r[w]).abs() < 1e-4 * r[w]);
-        assert_eq!(r[s3], 200.0);
+        assert!(
+            ((a0 - r[a]) / a0 - r[ev]).abs() < 1e-6,
+            "{} {}",
+            r[a],
+            r[ev]
+        );
+        assert!((r[sl] - 200.0).abs() < 1e-3 && (r[sr] - 200.0).abs() < 1e-3);
     }
     assert!(dir.join("final.png").is_file());
     // the resumed runs

@@ -18,7 +18,8 @@
 //!
 //! **Between detections** the chain keeps its topology: every node is a body-fixed point of
 //! its particle and moves with it. It is detected again every `interval` steps, and at once
-//! when a chain edge has grown longer than `max_gap` (the width of the smallest grain).
+//! when a chain edge has grown longer than `max_gap` (the width of the smallest grain) or a
+//! node has gone beyond a platen.
 //!
 //! **Pressure.** With the closed polygon taken counter-clockwise (left chain down, bottom
 //! platen, right chain up, top platen), edge a → b carries F = σ3 (b − a)^⊥ (the inward normal
@@ -75,16 +76,24 @@ pub struct Membrane {
     pub right: Vec<Node>,
     /// Detections so far (the first included).
     pub detections: u64,
-    /// Of which triggered by a stretched edge rather than the interval.
+    /// Of which triggered by the chain itself (an edge longer than `max_gap`, a node beyond a
+    /// platen) rather than the interval.
     pub stretched_detections: u64,
     /// Step of the last detection.
     pub detected_at: u64,
     /// Particles found with their centroid outside the previous chain's polygon at a
     /// detection (they had crossed the chain between detections), summed over detections.
     pub crossings: u64,
-    /// Particles outside the polygon right after a detection: they have left the specimen
-    /// through the membrane (sorted ids; 0 in a sound test).
+    /// Particles found outside the polygon at a detection farther than `band` from it: they
+    /// have left the specimen through the membrane (sorted ids, all detections; none in a
+    /// sound test).
     pub escaped: Vec<u32>,
+    /// Loose grains: outside the polygon at the last detection but within `band` of it (an
+    /// island of the α-shape, a grain with a gap wider than the probe all round). The
+    /// membrane presses each back with σ3 times its width across the push, towards the
+    /// nearest point of the polygon, until a detection finds it in the chain (sorted ids).
+    #[serde(default)]
+    pub loose: Vec<u32>,
     /// Particles that carry membrane loads now (their external force and torque are the
     /// membrane's).
     loaded: Vec<u32>,
@@ -150,6 +159,22 @@ pub fn inside_polygon(poly: &[Vec2], p: Vec2) -> bool {
         j = i;
     }
     inside
+}
+
+/// The point of the closed polygon's outline nearest to `p`.
+fn nearest_on(poly: &[Vec2], p: Vec2) -> Vec2 {
+    let mut best = (f64::INFINITY, p);
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let e = b - a;
+        let t = ((p - a).dot(e) / e.norm2().max(1e-300)).clamp(0.0, 1.0);
+        let q = a + e * t;
+        let d = (q - p).norm2();
+        if d < best.0 {
+            best = (d, q);
+        }
+    }
+    best.1
 }
 
 /// The heights of the bottom and top platens, or why there are none.
@@ -258,16 +283,18 @@ fn trace(world: &World, sampled: &[bool], probe: f64) -> Result<Option<Chains>, 
     // solid faces: a deep particle's centroid, or all three points on one particle
     let nf = tri.num_all_faces();
     let mut blocked = vec![false; nf];
+    let mut deep = vec![false; nf];
     for f in tri.inner_faces() {
         let v = f.vertices().map(|v| v.data().owner);
-        let deep = v.iter().any(|o| matches!(o, Owner::Deep));
+        let has_deep = v.iter().any(|o| matches!(o, Owner::Deep));
         let one = match v {
             [Owner::Particle(a, _), Owner::Particle(b, _), Owner::Particle(c, _)] => {
                 a == b && b == c
             }
             _ => false,
         };
-        blocked[f.index()] = deep || one;
+        blocked[f.index()] = has_deep || one;
+        deep[f.index()] = has_deep;
     }
     // flood the outside: through edges longer than the probe's diameter
     let gap2 = 4.0 * probe * probe;
@@ -288,7 +315,14 @@ fn trace(world: &World, sampled: &[bool], probe: f64) -> Result<Option<Chains>, 
         for e in edges {
             let g = e.rev().face();
             let gi = g.index();
-            if outside[gi] || blocked[gi] || e.length_2() <= gap2 {
+            if outside[gi] || e.length_2() <= gap2 {
+                continue;
+            }
+            if blocked[gi] {
+                // the probe fits through and meets a deep particle: the band was too thin
+                if deep[gi] {
+                    return Ok(None);
+                }
                 continue;
             }
             outside[gi] = true;
@@ -296,43 +330,83 @@ fn trace(world: &World, sampled: &[bool], probe: f64) -> Result<Option<Chains>, 
         }
     }
     // the boundary: directed edges with the solid on their left and the outside on their
-    // right, walked counter-clockwise around the solid, starting on the top platen
+    // right, walked counter-clockwise around the solid. Every loop that touches the top
+    // platen is walked (an island by a platen, a grain cut off by a gap, has one too); the
+    // specimen's is the one with a run down from the top platen to the bottom one.
     let is_boundary = |e: &spade::handles::DirectedEdgeHandle<Sample, (), (), ()>| {
         !outside[e.face().index()] && outside[e.rev().face().index()]
     };
-    let start = tri
-        .directed_edges()
-        .find(|e| is_boundary(e) && matches!(e.from().data().owner, Owner::Top))
-        .ok_or("the probe found no boundary along the top platen")?;
-    let start_fix: FixedDirectedEdgeHandle = start.fix();
-    let mut owners = Vec::new();
-    let mut e = start;
     let limit = tri.num_directed_edges();
-    loop {
-        owners.push(e.from().data().owner);
-        // the next boundary edge out of e's end: turn through the solid faces around it
-        let mut c = e.next();
-        let mut turns = 0;
-        while !outside[c.rev().face().index()] {
-            c = c.rev().next();
-            turns += 1;
-            if turns > limit {
-                return Err("the α-shape's boundary could not be followed".into());
+    let mut walked: HashSet<FixedDirectedEdgeHandle> = HashSet::new();
+    let mut best: Option<(usize, usize, Chains)> = None;
+    for start in tri.directed_edges() {
+        if !is_boundary(&start)
+            || !matches!(start.from().data().owner, Owner::Top)
+            || walked.contains(&start.fix())
+        {
+            continue;
+        }
+        let start_fix = start.fix();
+        let mut owners = Vec::new();
+        let mut e = start;
+        loop {
+            walked.insert(e.fix());
+            owners.push(e.from().data().owner);
+            // the next boundary edge out of e's end: turn through the solid faces around it
+            let mut c = e.next();
+            let mut turns = 0;
+            while !outside[c.rev().face().index()] {
+                c = c.rev().next();
+                turns += 1;
+                if turns > limit {
+                    return Err("the α-shape's boundary could not be followed".into());
+                }
+            }
+            e = c;
+            if e.fix() == start_fix {
+                break;
+            }
+            if owners.len() > limit {
+                return Err("the α-shape's boundary does not close".into());
             }
         }
-        e = c;
-        if e.fix() == start_fix {
-            break;
+        if owners.iter().any(|o| matches!(o, Owner::Deep)) {
+            return Ok(None);
         }
-        if owners.len() > limit {
-            return Err("the α-shape's boundary does not close".into());
+        let (lefts, rights, chains) = runs(&owners);
+        let better = match &best {
+            None => true,
+            Some((l, r, _)) => (*l != 1 || *r != 1) && lefts == 1 && rights == 1,
+        };
+        if better {
+            best = Some((lefts, rights, chains));
         }
     }
-    if owners.iter().any(|o| matches!(o, Owner::Deep)) {
-        return Ok(None);
+    let (lefts, rights, (left, right)) = best.ok_or(
+        "the outline of the specimen does not reach the top platen (has the specimen lost contact with it?)",
+    )?;
+    for (side, n, chain) in [("left", lefts, &left), ("right", rights, &right)] {
+        if n != 1 {
+            return Err(format!(
+                "the outline of the specimen has {n} runs from platen to platen on the {side} side (1 expected: has the specimen lost contact with a platen or split?)"
+            ));
+        }
+        let distinct: HashSet<u32> = chain.iter().map(|n| n.particle).collect();
+        if distinct.len() < 3 {
+            return Err(format!(
+                "too few particles on the {side} side ({} found, at least 3 needed)",
+                distinct.len()
+            ));
+        }
     }
-    // runs of particle points between platen points: top → bottom is the left chain,
-    // bottom → top the right one (the loop is counter-clockwise and starts on the top)
+    Ok(Some((left, right)))
+}
+
+/// The runs of particle points of a boundary loop that starts on the top platen: those from
+/// the top platen down to the bottom one (the left chain) and from the bottom up to the top
+/// (the right chain); runs that start and end on one platen are pockets by it. Returns the
+/// numbers of left and right runs and the last of each.
+fn runs(owners: &[Owner]) -> (usize, usize, Chains) {
     let (mut left, mut right) = (Vec::new(), Vec::new());
     let (mut lefts, mut rights) = (0, 0);
     let mut run: Vec<Node> = Vec::new();
@@ -361,21 +435,7 @@ fn trace(world: &World, sampled: &[bool], probe: f64) -> Result<Option<Chains>, 
             }
         }
     }
-    for (side, n, chain) in [("left", lefts, &left), ("right", rights, &right)] {
-        if n != 1 {
-            return Err(format!(
-                "the outline of the specimen has {n} runs from platen to platen on the {side} side (1 expected: has the specimen lost contact with a platen or split?)"
-            ));
-        }
-        let distinct: HashSet<u32> = chain.iter().map(|n| n.particle).collect();
-        if distinct.len() < 3 {
-            return Err(format!(
-                "too few particles on the {side} side ({} found, at least 3 needed)",
-                distinct.len()
-            ));
-        }
-    }
-    Ok(Some((left, right)))
+    (lefts, rights, (left, right))
 }
 
 impl Membrane {
@@ -407,6 +467,7 @@ impl Membrane {
             detected_at: world.step_index,
             crossings: 0,
             escaped: Vec::new(),
+            loose: Vec::new(),
             loaded: Vec::new(),
         };
         let band = band_of(world, &refs, mem.params.band);
@@ -427,10 +488,18 @@ impl Membrane {
         self.detections += 1;
         self.detected_at = world.step_index;
         let poly = self.polygon(world);
-        self.escaped = (0..world.particles.len())
-            .filter(|&i| !inside_polygon(&poly, world.particles.pos[i]))
-            .map(|i| i as u32)
-            .collect();
+        self.loose.clear();
+        for i in 0..world.particles.len() {
+            let x = world.particles.pos[i];
+            if inside_polygon(&poly, x) {
+                continue;
+            }
+            if (nearest_on(&poly, x) - x).norm() <= self.params.band {
+                self.loose.push(i as u32);
+            } else if let Err(k) = self.escaped.binary_search(&(i as u32)) {
+                self.escaped.insert(k, i as u32);
+            }
+        }
         Ok(())
     }
 
@@ -449,7 +518,8 @@ impl Membrane {
         for (i, b) in band.iter_mut().enumerate() {
             if !inside_polygon(&poly, world.particles.pos[i]) {
                 *b = true;
-                if self.escaped.binary_search(&(i as u32)).is_err() {
+                let known = |v: &[u32]| v.binary_search(&(i as u32)).is_ok();
+                if !known(&self.escaped) && !known(&self.loose) {
                     crossed += 1;
                 }
             }
@@ -541,6 +611,47 @@ impl Membrane {
         ]
     }
 
+    /// The chain itself asks for a new detection: an edge longer than `max_gap`, or a node
+    /// that has gone beyond a platen (turned or pushed into it).
+    fn needs_detection(&self, world: &World) -> bool {
+        let (yb, yt) = (world.walls[BOTTOM].point.y, world.walls[TOP].point.y);
+        let beyond = self.left.iter().chain(&self.right).any(|n| {
+            let y = node_at(world, n).y;
+            !(y > yb && y < yt)
+        });
+        beyond || self.longest_edge(world) > self.params.max_gap
+    }
+
+    /// Particles outside the polygon now and farther than `band` from it, with those found so
+    /// at the detections so far (sorted ids): what has left the specimen through the membrane.
+    pub fn escaped_now(&self, world: &World) -> Vec<u32> {
+        let poly = self.polygon(world);
+        let mut v: Vec<u32> = (0..world.particles.len())
+            .filter(|&i| {
+                let x = world.particles.pos[i];
+                !inside_polygon(&poly, x) && (nearest_on(&poly, x) - x).norm() > self.params.band
+            })
+            .map(|i| i as u32)
+            .chain(self.escaped.iter().copied())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// The power the membrane puts into the particles (W/m): Σ F·v + τ ω over the loaded
+    /// particles (negative while the specimen dilates against it).
+    pub fn power(&self, world: &World) -> f64 {
+        let p = &world.particles;
+        self.loaded
+            .iter()
+            .map(|&i| {
+                let i = i as usize;
+                p.external_force[i].dot(p.vel[i]) + p.external_torque[i] * p.omega[i]
+            })
+            .sum()
+    }
+
     /// The longest edge between two chain nodes (m).
     pub fn longest_edge(&self, world: &World) -> f64 {
         let mut longest: f64 = 0.0;
@@ -559,7 +670,7 @@ impl Membrane {
         let due = world.step_index >= self.detected_at + self.params.interval;
         if due {
             self.detect(world)?;
-        } else if self.longest_edge(world) > self.params.max_gap {
+        } else if self.needs_detection(world) {
             self.stretched_detections += 1;
             self.detect(world)?;
         }
@@ -572,6 +683,23 @@ impl Membrane {
         let mut loads = Vec::with_capacity(2 * (l.len() + r.len()));
         self.side_loads(&self.left, &l, &mut loads);
         self.side_loads(&self.right, &r, &mut loads);
+        if !self.loose.is_empty() {
+            let poly = self.polygon(world);
+            for &i in &self.loose {
+                let k = i as usize;
+                let x = world.particles.pos[k];
+                if inside_polygon(&poly, x) {
+                    continue; // back inside: the next detection places it
+                }
+                let d = nearest_on(&poly, x) - x;
+                let n = d * (1.0 / d.norm().max(1e-300));
+                // the grain's width across the push, in its body frame
+                let shape = &world.shapes[world.particles.shape[k] as usize];
+                let phi = n.perp().angle() - world.particles.angle[k];
+                let width = shape.support(phi) + shape.support(phi + std::f64::consts::PI);
+                loads.push((i, n * (self.params.pressure * width), x));
+            }
+        }
         let p = &mut world.particles;
         let mut loaded = Vec::with_capacity(loads.len());
         for (i, f, at) in loads {

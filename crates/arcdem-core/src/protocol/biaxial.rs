@@ -574,7 +574,9 @@ impl Biaxial {
             inertial_number: inertial,
             unbalanced_ratio: world.unbalanced_force_ratio(),
             damping_power_ratio: {
-                let input = world.wall_power();
+                // the membrane's work counts with the walls'
+                let input =
+                    world.wall_power() + self.membrane.as_ref().map_or(0.0, |m| m.power(world));
                 if input > 0.0 {
                     world.local_damping_power() / input
                 } else {
@@ -617,7 +619,14 @@ impl Biaxial {
         };
         let rate = rate + 1e-3 * (raw - rate);
         self.width_track = (w, rate);
-        world.params.damping_frame = membrane_deformation(world, centre.x, w, rate);
+        // while holding, absolute velocities are damped as in consolidation: a frame that
+        // follows the platens leaves the whole specimen free to drift with them (measured:
+        // 40 mm/s down on the paper-size specimen)
+        world.params.damping_frame = if self.holding {
+            Default::default()
+        } else {
+            membrane_deformation(world, centre.x, w, rate)
+        };
         if self.holding {
             // hydrostatic: each platen carries σ3 × its own edge of the polygon
             let widths = m.platen_widths(world);

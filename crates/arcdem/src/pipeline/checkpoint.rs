@@ -172,6 +172,9 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
         "test.axial_strain_rate",
         "test.ramp_strain",
         "test.local_damping",
+        "test.membrane_probe_ratio",
+        "test.membrane_interval_steps",
+        "test.membrane_hold_max_time_s",
     ];
     // what only the consolidation and later stages read (not the law: the pack has been
     // stiffened to it, and a specimen trimmed with another would start pre-stressed)

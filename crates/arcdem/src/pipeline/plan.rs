@@ -142,6 +142,18 @@ impl Pipeline {
             duration(t),
             rate
         )?;
+        if b.boundary == arcdem_core::protocol::Boundary::Flexible {
+            let hold = b.flexible.hold_max_time / dt;
+            writeln!(
+                out,
+                "membrane: the lateral walls replaced by a membrane (probe {} × the smallest half-width, detected every {} steps); before shearing a hold of at most {} s ({:.2e} steps, up to {}; measured: about 5 000 steps on the default specimen)",
+                b.flexible.probe_ratio,
+                b.flexible.interval,
+                b.flexible.hold_max_time,
+                hold,
+                duration(spec_particles * hold / rate)
+            )?;
+        }
         writeln!(
             out,
             "total: roughly {} + the consolidation (rough: the rates of docs/performance.md, {} thread{})",
