@@ -190,6 +190,27 @@ fn the_polygon_envelops_every_particle() {
         wd * h
     );
     assert!((centre.y - 0.5 * h).abs() < 0.01 * h);
+    // the raster check of the envelope: every particle inside, so the polygon's area is the
+    // particles' over the solid fraction inside it (to the raster's and the chords' error)
+    let err = m.envelope_error(&w, 0.02e-3);
+    assert!(err.abs() < 0.005, "envelope error {err}");
+    // an inner disc (no node of the chain) moved out beside the specimen: the polygon holds
+    // less solid than the particles' area, the error drops by about its area over A_s
+    let mut w2 = World::from_state(
+        w.shapes.clone(),
+        LawSpec::default().build().unwrap(),
+        &w.state(),
+    )
+    .unwrap();
+    let inner = 2 * COLS + 2;
+    w2.particles.pos[inner] = Vec2::new(-3.0 * R, 5.0 * R);
+    let out = m.envelope_error(&w2, 0.02e-3);
+    let a = std::f64::consts::PI * R * R;
+    let solid = (COLS * ROWS) as f64 * a + std::f64::consts::PI * S * S;
+    assert!(
+        (out - err + a / solid).abs() < 0.1 * a / solid,
+        "{out} vs {err}"
+    );
 }
 
 #[test]

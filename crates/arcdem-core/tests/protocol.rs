@@ -634,8 +634,7 @@ fn the_paper_specimen_fits_a_square_pack_at_every_delta_of_the_series() {
 /// Flexible boundary checks at one moment: every centroid inside the membrane's polygon, the
 /// chain continuous (no edge wider than the smallest grain, past the step it moved in), and
 /// the polygon the specimen's envelope: its area agrees with A_s/(1 − n), the solid fraction
-/// 1 − n measured by rasterising the particles inside it (pitch 0.05 mm), within 1 %
-/// (particles drawn as 96-gons, overlaps counted once).
+/// 1 − n measured by rasterising the particles inside it (pitch 0.05 mm), within 1 %.
 fn check_membrane(w: &World, b: &Biaxial) -> f64 {
     use arcdem_core::boundary::inside_polygon;
     let m = b.membrane.as_ref().unwrap();
@@ -648,59 +647,8 @@ fn check_membrane(w: &World, b: &Biaxial) -> f64 {
         );
     }
     assert!(m.longest_edge(w) <= 1.05 * m.params.max_gap);
-    let (area, _) = m.area_centroid(w);
-    let pitch = 0.05e-3;
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-    for q in &poly {
-        (x0, y0, x1, y1) = (x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y));
-    }
-    let (nx, ny) = (
-        ((x1 - x0) / pitch) as usize + 1,
-        ((y1 - y0) / pitch) as usize + 1,
-    );
-    let mut covered = vec![false; nx * ny];
-    let p = &w.particles;
-    for i in 0..p.len() {
-        let outline: Vec<Vec2> = w.shapes[p.shape[i] as usize]
-            .polygon(96)
-            .into_iter()
-            .map(|q| p.pos[i] + q.rotate(p.angle[i]))
-            .collect();
-        let r = w.bounding_radius(i);
-        let (i0, i1) = (
-            ((p.pos[i].x - r - x0) / pitch).max(0.0) as usize,
-            ((p.pos[i].x + r - x0) / pitch) as usize + 1,
-        );
-        let (j0, j1) = (
-            ((p.pos[i].y - r - y0) / pitch).max(0.0) as usize,
-            ((p.pos[i].y + r - y0) / pitch) as usize + 1,
-        );
-        for j in j0..j1.min(ny) {
-            for k in i0..i1.min(nx) {
-                let q = Vec2::new(x0 + k as f64 * pitch, y0 + j as f64 * pitch);
-                if !covered[j * nx + k] && inside_polygon(&outline, q) {
-                    covered[j * nx + k] = true;
-                }
-            }
-        }
-    }
-    let (mut inside, mut solid) = (0usize, 0usize);
-    for j in 0..ny {
-        for k in 0..nx {
-            let q = Vec2::new(x0 + k as f64 * pitch, y0 + j as f64 * pitch);
-            if inside_polygon(&poly, q) {
-                inside += 1;
-                solid += covered[j * nx + k] as usize;
-            }
-        }
-    }
-    let fraction = solid as f64 / inside as f64;
-    let envelope = b.solid_area / fraction;
-    let err = (area - envelope) / envelope;
-    assert!(
-        err.abs() < 0.01,
-        "polygon {area:.4e} m² against A_s/(1 − n) = {envelope:.4e} m²"
-    );
+    let err = m.envelope_error(w, 0.05e-3);
+    assert!(err.abs() < 0.01, "polygon against A_s/(1 − n): {err:+.4}");
     err
 }
 

@@ -131,6 +131,14 @@ pub struct Summary {
     pub membrane_crossings: Option<u64>,
     /// Loose grains the membrane presses back at the end (outside its chain, within reach).
     pub membrane_loose_particles: Option<usize>,
+    /// The longest chain edge at any record, and the width that triggers a new detection
+    /// (the smallest grain's): the chain's continuity.
+    pub membrane_max_edge_mm: Option<f64>,
+    pub membrane_max_gap_mm: Option<f64>,
+    /// At the end: (A − A_s/(1 − n))/(A_s/(1 − n)), the solid fraction 1 − n inside the
+    /// polygon rasterised at a quarter of the smallest half-width (0 when the polygon
+    /// envelops every particle).
+    pub membrane_envelope_error: Option<f64>,
     pub membrane_hold_time_s: Option<f64>,
     pub membrane_hold_steps: Option<u64>,
     pub membrane_hold_converged: Option<bool>,
@@ -202,6 +210,16 @@ impl Summary {
             membrane_stretched_detections: b.membrane.as_ref().map(|m| m.stretched_detections),
             membrane_crossings: b.membrane.as_ref().map(|m| m.crossings),
             membrane_loose_particles: b.membrane.as_ref().map(|m| m.loose.len()),
+            membrane_max_edge_mm: b.membrane.as_ref().map(|_| b.max_chain_edge * 1e3),
+            membrane_max_gap_mm: b.membrane.as_ref().map(|m| m.params.max_gap * 1e3),
+            membrane_envelope_error: b.membrane.as_ref().map(|m| {
+                let smallest = world
+                    .shapes
+                    .iter()
+                    .map(|s| s.min_half_width())
+                    .fold(f64::INFINITY, f64::min);
+                m.envelope_error(world, 0.25 * smallest)
+            }),
             membrane_hold_time_s: hold.map(|h| h.time),
             membrane_hold_steps: hold.map(|h| h.steps),
             membrane_hold_converged: hold.map(|h| h.converged),

@@ -260,6 +260,9 @@ pub struct Biaxial {
     /// The membrane's closed polygon at the start of shearing (m; flexible boundary only).
     #[serde(default)]
     pub outline0: Vec<crate::Vec2>,
+    /// The longest chain edge seen at a record (m; flexible boundary only).
+    #[serde(default)]
+    pub max_chain_edge: f64,
 }
 
 impl super::Stage for Biaxial {
@@ -327,6 +330,7 @@ impl Biaxial {
             hold: None,
             width_track: (ws.width, 0.0),
             outline0: Vec::new(),
+            max_chain_edge: 0.0,
             params,
         };
         if b.params.boundary == Boundary::Flexible {
@@ -552,6 +556,9 @@ impl Biaxial {
             f64::INFINITY
         };
         let w = &world.walls;
+        if let Some(m) = &self.membrane {
+            self.max_chain_edge = self.max_chain_edge.max(m.longest_edge(world));
+        }
         let lateral_shear = match &self.membrane {
             // the membrane's vertical push on the particles, as the walls' T_left = −F_y,
             // T_right = +F_y (see `BiaxialRecord::vertical_imbalance`)
