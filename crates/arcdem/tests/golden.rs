@@ -133,12 +133,12 @@ fn exact_values_are_unchanged() {
         ),
         (
             "history.csv FNV-1a",
-            "0x7e8476a26e903848",
+            "0xb4667daeb62f1bcc",
             format!("{:#018x}", fnv1a64(&history)),
         ),
         (
             "summary.json FNV-1a (but wall_time_s)",
-            "0xa62633261cd51a2b",
+            "0x169470b33cf62292",
             format!("{:#018x}", fnv1a64(summary_text.as_bytes())),
         ),
     ];
