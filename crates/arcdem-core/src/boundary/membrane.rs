@@ -730,79 +730,12 @@ impl Membrane {
     /// every particle lies inside the polygon; a particle of area a left outside makes it
     /// about −a/A_s (its area counts in A_s, not in the raster).
     pub fn envelope_error(&self, world: &World, pitch: f64) -> f64 {
-        let poly = self.polygon(world);
-        let (area, _) = polygon_area_centroid(&poly);
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-        for q in &poly {
-            (x0, y0, x1, y1) = (x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y));
-        }
-        let p = &world.particles;
-        for i in 0..p.len() {
-            let r = world.bounding_radius(i);
-            x0 = x0.min(p.pos[i].x - r);
-            x1 = x1.max(p.pos[i].x + r);
-            y0 = y0.min(p.pos[i].y - r);
-            y1 = y1.max(p.pos[i].y + r);
-        }
-        let nx = ((x1 - x0) / pitch) as usize + 1;
-        let ny = ((y1 - y0) / pitch) as usize + 1;
-        let at = |k: usize, j: usize| {
-            Vec2::new(x0 + (k as f64 + 0.5) * pitch, y0 + (j as f64 + 0.5) * pitch)
-        };
-        // the particles, each a convex 96-gon: inside when left of every edge
-        let outlines: Vec<Vec<Vec2>> = world.shapes.iter().map(|s| s.polygon(96)).collect();
-        let mut covered = vec![false; nx * ny];
-        let mut solid_area = 0.0;
-        for i in 0..p.len() {
-            solid_area += world.shapes[p.shape[i] as usize].area();
-            let (sn, cs) = p.angle[i].sin_cos();
-            let g: Vec<Vec2> = outlines[p.shape[i] as usize]
-                .iter()
-                .map(|q| p.pos[i] + q.rotate_cs(cs, sn))
-                .collect();
-            let r = world.bounding_radius(i);
-            let k0 = ((p.pos[i].x - r - x0) / pitch).max(0.0) as usize;
-            let k1 = (((p.pos[i].x + r - x0) / pitch) as usize + 1).min(nx);
-            let j0 = ((p.pos[i].y - r - y0) / pitch).max(0.0) as usize;
-            let j1 = (((p.pos[i].y + r - y0) / pitch) as usize + 1).min(ny);
-            for j in j0..j1 {
-                for k in k0..k1 {
-                    let c = &mut covered[j * nx + k];
-                    if *c {
-                        continue;
-                    }
-                    let q = at(k, j);
-                    *c = (0..g.len()).all(|m| (g[(m + 1) % g.len()] - g[m]).cross(q - g[m]) >= 0.0);
-                }
-            }
-        }
-        // the polygon row by row: its crossings of each row, sorted, bound the inside spans
-        let (mut inside, mut solid) = (0usize, 0usize);
-        let mut xs = Vec::new();
-        for j in 0..ny {
-            let y = at(0, j).y;
-            xs.clear();
-            for m in 0..poly.len() {
-                let (a, b) = (poly[m], poly[(m + 1) % poly.len()]);
-                if (a.y > y) != (b.y > y) {
-                    xs.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
-                }
-            }
-            xs.sort_by(f64::total_cmp);
-            for span in xs.chunks_exact(2) {
-                let ka = ((span[0] - x0) / pitch - 0.5).ceil().max(0.0) as usize;
-                let kb = ((span[1] - x0) / pitch - 0.5).floor();
-                if kb < 0.0 {
-                    continue;
-                }
-                for k in ka..=(kb as usize).min(nx - 1) {
-                    inside += 1;
-                    solid += covered[j * nx + k] as usize;
-                }
-            }
-        }
-        let fraction = solid as f64 / inside.max(1) as f64;
-        let envelope = solid_area / fraction;
+        let (fraction, area) =
+            crate::measure::mask::solid_fraction(world, &self.polygon(world), pitch);
+        let solid: f64 = (0..world.particles.len())
+            .map(|i| world.shapes[world.particles.shape[i] as usize].area())
+            .sum();
+        let envelope = solid / fraction;
         (area - envelope) / envelope
     }
 

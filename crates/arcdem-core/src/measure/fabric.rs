@@ -46,6 +46,17 @@ fn wrap_half_pi(t: f64) -> f64 {
     t
 }
 
+/// The second-order fabric of axial directions `angles` (rad), its magnitude times `factor`
+/// (1 for orientations' Δ, 2 for contact normals' a).
+pub fn axial_fabric(angles: &[f64], factor: f64) -> Fabric {
+    let (m, d, n) = second_order(angles.iter().copied());
+    Fabric {
+        magnitude: factor * m,
+        direction: wrap_half_pi(d),
+        count: n,
+    }
+}
+
 /// Long-axis orientation fabric of the given particles (Δ and θ̄).
 pub fn orientation_fabric(world: &World, particles: &[usize]) -> Fabric {
     let (m, d, n) = second_order(particles.iter().map(|&i| world.particles.angle[i]));
@@ -58,19 +69,14 @@ pub fn orientation_fabric(world: &World, particles: &[usize]) -> Fabric {
 
 /// Contact-normal fabric of the active particle–particle contacts (a and θ_a).
 pub fn contact_fabric(world: &World) -> Fabric {
-    let (m, d, n) = second_order(
-        world
-            .contacts
-            .iter()
-            .filter(|c| c.active)
-            .map(|c| c.normal.angle()),
-    );
+    let normals: Vec<f64> = world
+        .contacts
+        .iter()
+        .filter(|c| c.active)
+        .map(|c| c.normal.angle())
+        .collect();
     // ⟨cos 2θ⟩ = (a/2) cos 2θ_a for E(θ) = (1/2π)[1 + a cos 2(θ − θ_a)], so a = 2 |⟨e^{2iθ}⟩|
-    Fabric {
-        magnitude: 2.0 * m,
-        direction: wrap_half_pi(d),
-        count: n,
-    }
+    axial_fabric(&normals, 2.0)
 }
 
 /// Coordination number Z = (2 N_pp + N_pw) / N over all particles: particle–particle contacts

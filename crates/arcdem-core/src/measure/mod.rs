@@ -3,12 +3,14 @@
 //! [`shear`]). Stresses are compression positive; angles in radians, CCW from +x.
 
 pub mod curve;
-mod fabric;
+pub(crate) mod fabric;
+pub mod mask;
 pub mod shear;
 mod stress;
 mod walls;
 
-pub use fabric::{contact_fabric, coordination_number, orientation_fabric, Fabric};
+pub use fabric::{axial_fabric, contact_fabric, coordination_number, orientation_fabric, Fabric};
+pub use mask::{Mask, MaskError, MaskMeasure};
 pub use shear::{BiaxialRecord, ShearStatistics};
 pub use stress::{contact_stress, mean_stress};
 pub use walls::{friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};

@@ -130,7 +130,60 @@ impl WallList {
     }
 }
 
+/// One particle–wall contact of the last step, for measurements.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallForce {
+    /// Particle id.
+    pub particle: usize,
+    /// Wall index.
+    pub wall: usize,
+    /// Contact point (m): where the force's line of action meets the wall line (the overlap
+    /// lies within its depth, micrometres, of it).
+    pub point: Vec2,
+    /// Force of the wall on the particle (N/m).
+    pub force: Vec2,
+}
+
 impl World {
+    /// The active particle–wall contacts of the last step (particle order, then wall order),
+    /// with the contact point recovered from the force and torque on the particle: the point
+    /// of the wall line where (x_c − x_i) × F equals the torque.
+    pub fn wall_forces(&self) -> Vec<WallForce> {
+        let nw = self.walls.len();
+        let mut out = Vec::new();
+        if nw == 0 {
+            return out;
+        }
+        for (k, &slot) in self.wall_list.slots.iter().enumerate() {
+            let Some(wc) = self.wall_contacts.get(k) else {
+                break;
+            };
+            if !wc.active {
+                continue;
+            }
+            let (i, w) = (slot as usize / nw, slot as usize % nw);
+            let wall = &self.walls[w];
+            let (f, t) = (wc.force_on_particle, wc.torque_on_particle);
+            let x = self.particles.pos[i];
+            let tan = wall.tangent();
+            // the foot of x on the wall line, then along the tangent to match the moment
+            let foot = x - wall.normal * wall.distance(x);
+            let denom = tan.cross(f);
+            let s = if denom.abs() > 1e-300 {
+                (t - (foot - x).cross(f)) / denom
+            } else {
+                0.0
+            };
+            out.push(WallForce {
+                particle: i,
+                wall: w,
+                point: foot + tan * s,
+                force: f,
+            });
+        }
+        out
+    }
+
     pub(super) fn update_neighbours(&mut self) {
         if !self.neighbours.needs_rebuild(&self.particles.pos) {
             return;

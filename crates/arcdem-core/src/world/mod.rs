@@ -17,7 +17,7 @@ pub mod particles;
 pub mod state;
 
 pub use checks::{Contactee, SimError};
-pub use contacts::ContactRecord;
+pub use contacts::{ContactRecord, WallForce};
 pub use particles::{ParticleState, Particles};
 pub use state::{StateError, WallHistory, WorldState};
 
