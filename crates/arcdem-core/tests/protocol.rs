@@ -282,6 +282,7 @@ fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World,
         friction: 30f64.to_radians().tan(),
         wall_friction: 10f64.to_radians().tan(),
         flexible: Default::default(),
+        masks: Default::default(),
     };
     let mut b = Biaxial::start(params, &mut w).unwrap();
     while !b.done {
@@ -443,6 +444,7 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
         friction: 0.5,
         wall_friction: 0.2,
         flexible: Default::default(),
+        masks: Default::default(),
     };
     let mut ba = Biaxial::start(params, &mut a).unwrap();
     ba.advance(&mut a, 3000).unwrap();
@@ -677,6 +679,7 @@ fn the_membrane_holds_sigma3_and_shears_to_20_percent_without_losing_a_particle(
         friction: 30f64.to_radians().tan(),
         wall_friction: 10f64.to_radians().tan(),
         flexible: Default::default(),
+        masks: Default::default(),
     };
     let mut b = Biaxial::start(params, &mut w).unwrap();
     assert_eq!(w.walls.len(), 2, "the lateral walls are replaced");

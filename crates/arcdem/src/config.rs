@@ -92,6 +92,71 @@ pub struct Config {
     pub specimen: SpecimenConfig,
     pub test: TestConfig,
     pub run: RunConfig,
+    /// Masks measured inside the specimen while shearing (omitted: the four presets).
+    #[serde(default)]
+    pub masks: MasksConfig,
+}
+
+/// `[masks]`: polygons attached to particles, measured at every record (docs/theory.md §5).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MasksConfig {
+    /// Preset masks: `whole`, `up`, `mid`, `bottom` ([] = none).
+    #[serde(default = "default_mask_presets")]
+    pub presets: Vec<String>,
+    /// Masks of your own: `[[masks.polygons]]` with `name` and `points_mm`.
+    #[serde(default)]
+    pub polygons: Vec<MaskPolygonConfig>,
+    /// Fewest particles a mask may hold at set-up.
+    #[serde(default = "default_mask_min_particles")]
+    pub min_particles: usize,
+    /// Vertices per side of a preset's rectangle.
+    #[serde(default = "default_mask_vertices_per_side")]
+    pub vertices_per_side: usize,
+    /// Flexible boundary: the whole mask is redefined every this much axial strain (0 = never).
+    #[serde(default = "default_mask_redefine_strain")]
+    pub redefine_strain: f64,
+    /// Pitch of the raster that measures a mask's void ratio (mm).
+    #[serde(default = "default_mask_pitch_mm")]
+    pub void_ratio_pitch_mm: f64,
+}
+
+/// One mask of the config: its name and vertices (mm, relative to the specimen's bottom-left
+/// corner at the start of shearing).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaskPolygonConfig {
+    pub name: String,
+    pub points_mm: Vec<[f64; 2]>,
+}
+
+impl Default for MasksConfig {
+    fn default() -> Self {
+        MasksConfig {
+            presets: default_mask_presets(),
+            polygons: Vec::new(),
+            min_particles: default_mask_min_particles(),
+            vertices_per_side: default_mask_vertices_per_side(),
+            redefine_strain: default_mask_redefine_strain(),
+            void_ratio_pitch_mm: default_mask_pitch_mm(),
+        }
+    }
+}
+
+fn default_mask_presets() -> Vec<String> {
+    ["whole", "up", "mid", "bottom"].map(String::from).to_vec()
+}
+fn default_mask_min_particles() -> usize {
+    20
+}
+fn default_mask_vertices_per_side() -> usize {
+    6
+}
+fn default_mask_redefine_strain() -> f64 {
+    0.04
+}
+fn default_mask_pitch_mm() -> f64 {
+    0.1
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -539,6 +604,59 @@ impl Config {
         }
         fraction("run.local_damping", r.local_damping)?;
         positive("run.checkpoint_interval_s", r.checkpoint_interval_s)?;
+        self.validate_masks()
+    }
+
+    fn validate_masks(&self) -> Result<()> {
+        use arcdem_core::measure::mask::{crossing_edges, PRESETS};
+        let m = &self.masks;
+        let mut names: Vec<&str> = Vec::new();
+        for p in &m.presets {
+            if !PRESETS.contains(&p.as_str()) {
+                bail!("masks.presets: unknown preset \"{p}\" (known: whole, up, mid, bottom)");
+            }
+            names.push(p);
+        }
+        let (w, h) = (self.specimen.width_mm, self.specimen.height_mm);
+        for (k, poly) in m.polygons.iter().enumerate() {
+            let key = format!("masks.polygons[{k}] (\"{}\")", poly.name);
+            if poly.name.is_empty() || names.contains(&poly.name.as_str()) {
+                bail!(
+                    "{key}: a mask needs a name of its own, not empty and not used by another mask"
+                );
+            }
+            names.push(&poly.name);
+            if poly.points_mm.len() < 3 {
+                bail!(
+                    "{key}: points_mm has {} points, a mask needs at least 3",
+                    poly.points_mm.len()
+                );
+            }
+            for (j, q) in poly.points_mm.iter().enumerate() {
+                if !(q[0] > 0.0 && q[0] < w && q[1] > 0.0 && q[1] < h) {
+                    bail!("{key}: point {j} ({}, {}) mm leaves the specimen (0, {w}) × (0, {h}) mm (points are relative to its bottom-left corner)", q[0], q[1]);
+                }
+            }
+            let pts: Vec<arcdem_core::Vec2> = poly
+                .points_mm
+                .iter()
+                .map(|q| arcdem_core::Vec2::new(q[0], q[1]))
+                .collect();
+            if let Some((a, b)) = crossing_edges(&pts) {
+                bail!("{key}: the polygon is self-intersecting (edges {a} and {b} cross)");
+            }
+        }
+        if m.min_particles < 3 {
+            bail!(
+                "masks.min_particles must be at least 3, got {}",
+                m.min_particles
+            );
+        }
+        if m.vertices_per_side == 0 {
+            bail!("masks.vertices_per_side must be at least 1, got 0");
+        }
+        non_negative("masks.redefine_strain", m.redefine_strain)?;
+        positive("masks.void_ratio_pitch_mm", m.void_ratio_pitch_mm)?;
         Ok(())
     }
 }

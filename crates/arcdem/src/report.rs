@@ -135,6 +135,19 @@ pub struct Summary {
     /// (the smallest grain's): the chain's continuity.
     pub membrane_max_edge_mm: Option<f64>,
     pub membrane_max_gap_mm: Option<f64>,
+    /// The whole mask's raw and smoothed peak σ1/σ3 and φ (null without a whole mask).
+    pub peak_stress_ratio_mask: Option<f64>,
+    pub peak_friction_angle_mask_deg: Option<f64>,
+    pub peak_stress_ratio_mask_smoothed: Option<f64>,
+    pub peak_friction_angle_mask_smoothed_deg: Option<f64>,
+    /// Every mask's summary, by name.
+    pub masks: std::collections::BTreeMap<String, MaskSummary>,
+    /// Between up, mid and bottom, over the records past ε1 = 0.5 %: the mean of
+    /// (max − min)/mean of q = σ1 − σ3, and the mean of q_mid / ½(q_up + q_bottom).
+    pub mask_nonuniformity: Option<f64>,
+    pub mask_mid_over_ends: Option<f64>,
+    /// What went wrong with a mask (a rattling vertex, a polygon that crossed itself).
+    pub mask_warnings: Vec<String>,
     /// At the end: (A − A_s/(1 − n))/(A_s/(1 − n)), the solid fraction 1 − n inside the
     /// polygon rasterised at a quarter of the smallest half-width (0 when the polygon
     /// envelops every particle).
@@ -164,7 +177,17 @@ impl Summary {
         let max_i = s.max_inertial_number;
         let quasi = max_i < QUASI_STATIC_INERTIAL_NUMBER;
         let hold = b.hold.as_ref();
+        let ms = mask_stats(b);
+        let whole = ms.per_mask.get("whole");
         Summary {
+            peak_stress_ratio_mask: whole.map(|w| w.peak_stress_ratio),
+            peak_friction_angle_mask_deg: whole.map(|w| w.peak_friction_angle_deg),
+            peak_stress_ratio_mask_smoothed: whole.map(|w| w.peak_stress_ratio_smoothed),
+            peak_friction_angle_mask_smoothed_deg: whole
+                .map(|w| w.peak_friction_angle_smoothed_deg),
+            mask_nonuniformity: ms.nonuniformity,
+            mask_mid_over_ends: ms.mid_over_ends,
+            mask_warnings: ms.warnings.clone(),
             peak_stress_ratio_wall: r,
             peak_friction_angle_wall_deg: friction_angle(r).to_degrees(),
             axial_strain_at_peak_wall: rec.get(k).map(|x| x.axial_strain),
@@ -228,6 +251,7 @@ impl Summary {
             membrane_hold_void_ratio_start: hold.map(|h| h.area_start / b.solid_area - 1.0),
             membrane_hold_void_ratio_end: hold.map(|h| h.area_end / b.solid_area - 1.0),
             membrane_hold_height_change_mm: hold.map(|h| (h.height_after - h.height_before) * 1e3),
+            masks: ms.per_mask,
             wall_time_s: wall,
             seed: c.seed,
         }
@@ -236,6 +260,201 @@ impl Summary {
     /// The JSON text of `summary.json` (keys sorted, two-space indent).
     pub fn to_json(&self) -> Result<String> {
         Ok(serde_json::to_string_pretty(&serde_json::to_value(self)?)?)
+    }
+}
+
+/// masks.csv: one row per record and mask; units in the column names.
+pub const MASK_COLUMNS: [&str; 29] = [
+    "step",
+    "axial_strain",
+    "mask",
+    "sigma_xx_kpa",
+    "sigma_yy_kpa",
+    "sigma_xy_kpa",
+    "sigma1_kpa",
+    "sigma3_kpa",
+    "principal_angle_deg",
+    "stress_ratio",
+    "friction_angle_deg",
+    "sigma_xx_centroid_kpa",
+    "sigma_yy_centroid_kpa",
+    "sigma_xy_centroid_kpa",
+    "strain_xx",
+    "strain_yy",
+    "strain_xy",
+    "volumetric_strain",
+    "void_ratio",
+    "particles",
+    "coordination_number",
+    "fabric_direction_deg",
+    "fabric_magnitude",
+    "contact_fabric_direction_deg",
+    "contact_fabric_anisotropy",
+    "area_mm2",
+    "rattling_vertices",
+    "valid",
+    "redefinitions",
+];
+
+/// Write `masks.csv` of the shear `b` so far (nothing when it has no masks).
+pub fn write_masks(path: &Path, b: &Biaxial) -> Result<()> {
+    if b.masks.is_empty() {
+        return Ok(());
+    }
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    for rec in &b.mask_records {
+        for (m, s) in b.masks.iter().zip(&rec.measures) {
+            let k = |v: f64| format!("{:.4}", v * 1e-3);
+            let e = |v: f64| format!("{:.6e}", v);
+            rows.push(vec![
+                rec.step.to_string(),
+                e(rec.axial_strain),
+                m.name.clone(),
+                k(s.stress[0][0]),
+                k(s.stress[1][1]),
+                k(s.stress[0][1]),
+                k(s.principal[0]),
+                k(s.principal[1]),
+                format!("{:.3}", s.principal[2].to_degrees()),
+                format!("{:.5}", s.stress_ratio),
+                format!("{:.4}", s.friction_angle.to_degrees()),
+                k(s.stress_centroid[0][0]),
+                k(s.stress_centroid[1][1]),
+                k(s.stress_centroid[0][1]),
+                e(s.strain[0][0]),
+                e(s.strain[1][1]),
+                e(s.strain[0][1]),
+                e(s.volumetric_strain),
+                format!("{:.5}", s.void_ratio),
+                s.particles.to_string(),
+                format!("{:.4}", s.coordination_number),
+                format!("{:.3}", s.orientation.direction.to_degrees()),
+                format!("{:.5}", s.orientation.magnitude),
+                format!("{:.3}", s.contacts.direction.to_degrees()),
+                format!("{:.5}", s.contacts.magnitude),
+                format!("{:.5}", s.area * 1e6),
+                s.rattling_vertices.to_string(),
+                s.valid.to_string(),
+                s.redefinitions.to_string(),
+            ]);
+        }
+    }
+    write_atomic(path, &csv_bytes(&MASK_COLUMNS, &rows)?)
+}
+
+/// The summary of one mask in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct MaskSummary {
+    pub peak_stress_ratio: f64,
+    pub peak_friction_angle_deg: f64,
+    pub axial_strain_at_peak: Option<f64>,
+    pub peak_stress_ratio_smoothed: f64,
+    pub peak_friction_angle_smoothed_deg: f64,
+    pub initial_particles: usize,
+    pub initial_void_ratio: f64,
+    pub final_void_ratio: f64,
+    pub final_volumetric_strain: f64,
+    pub redefinitions: u32,
+    pub max_rattling_vertices: usize,
+    pub always_valid: bool,
+}
+
+/// The masks' part of summary.json: per mask, the whole mask's peak, the non-uniformity
+/// between up, mid and bottom (docs/outputs.md), and what went wrong.
+struct MaskStats {
+    per_mask: std::collections::BTreeMap<String, MaskSummary>,
+    nonuniformity: Option<f64>,
+    mid_over_ends: Option<f64>,
+    warnings: Vec<String>,
+}
+
+fn mask_stats(b: &Biaxial) -> MaskStats {
+    use arcdem_core::measure::curve::running_mean_peak;
+    let recs = &b.mask_records;
+    let mut per_mask = std::collections::BTreeMap::new();
+    let mut warnings = Vec::new();
+    let strain: Vec<f64> = recs.iter().map(|r| r.axial_strain).collect();
+    for (k, m) in b.masks.iter().enumerate() {
+        let ratio: Vec<f64> = recs.iter().map(|r| r.measures[k].stress_ratio).collect();
+        // the peak after the first record (the start of shearing), as by wall
+        let peak =
+            ratio
+                .iter()
+                .enumerate()
+                .skip(1)
+                .fold(None, |best: Option<(usize, f64)>, (i, &r)| match best {
+                    Some((_, b)) if b >= r => best,
+                    _ => Some((i, r)),
+                });
+        let smooth = if strain.len() > 1 {
+            running_mean_peak(&strain[1..], &ratio[1..], SMOOTHING_WINDOW_STRAIN)
+        } else {
+            None
+        };
+        let (pk, pr) = peak.unwrap_or((0, f64::NAN));
+        let sr = smooth.map(|s| s.1).unwrap_or(f64::NAN);
+        let first = recs.first().map(|r| &r.measures[k]);
+        let last = recs.last().map(|r| &r.measures[k]);
+        let rattling = recs
+            .iter()
+            .map(|r| r.measures[k].rattling_vertices)
+            .max()
+            .unwrap_or(0);
+        let valid = recs.iter().all(|r| r.measures[k].valid);
+        if rattling > 0 {
+            warnings.push(format!(
+                "mask {}: up to {rattling} vertex particles had fewer than two contacts at a record (the vertex rattles; its strain is less trustworthy)",
+                m.name
+            ));
+        }
+        if let Some(r) = recs.iter().find(|r| !r.measures[k].valid) {
+            warnings.push(format!(
+                "mask {}: its polygon crossed itself at ε1 = {:.2} % (its numbers from there on are not trustworthy)",
+                m.name,
+                100.0 * r.axial_strain
+            ));
+        }
+        per_mask.insert(
+            m.name.clone(),
+            MaskSummary {
+                peak_stress_ratio: pr,
+                peak_friction_angle_deg: friction_angle(pr).to_degrees(),
+                axial_strain_at_peak: recs.get(pk).map(|r| r.axial_strain),
+                peak_stress_ratio_smoothed: sr,
+                peak_friction_angle_smoothed_deg: friction_angle(sr).to_degrees(),
+                initial_particles: first.map_or(0, |s| s.particles),
+                initial_void_ratio: first.map_or(f64::NAN, |s| s.void_ratio),
+                final_void_ratio: last.map_or(f64::NAN, |s| s.void_ratio),
+                final_volumetric_strain: last.map_or(f64::NAN, |s| s.volumetric_strain),
+                redefinitions: m.redefinitions,
+                max_rattling_vertices: rattling,
+                always_valid: valid,
+            },
+        );
+    }
+    // q = σ1 − σ3 in up, mid and bottom over the records past 0.5 % of axial strain
+    let idx = |n: &str| b.masks.iter().position(|m| m.name == n);
+    let (mut nonuni, mut mid_ends) = (None, None);
+    if let (Some(u), Some(mi), Some(bo)) = (idx("up"), idx("mid"), idx("bottom")) {
+        let (mut a, mut c, mut n) = (0.0, 0.0, 0usize);
+        for r in recs.iter().filter(|r| r.axial_strain >= 0.005) {
+            let q = |k: usize| r.measures[k].principal[0] - r.measures[k].principal[1];
+            let (qu, qm, qb) = (q(u), q(mi), q(bo));
+            let mean = (qu + qm + qb) / 3.0;
+            a += (qu.max(qm).max(qb) - qu.min(qm).min(qb)) / mean;
+            c += qm / (0.5 * (qu + qb));
+            n += 1;
+        }
+        if n > 0 {
+            nonuni = Some(a / n as f64);
+            mid_ends = Some(c / n as f64);
+        }
+    }
+    MaskStats {
+        per_mask,
+        nonuniformity: nonuni,
+        mid_over_ends: mid_ends,
+        warnings,
     }
 }
 
@@ -405,7 +624,7 @@ pub fn shear_pictures(
     plots::curves(
         &[(
             format!("δ = {}°, {}", spec.tilt_angle_deg, summary.boundary),
-            pts,
+            pts.clone(),
         )],
         &format!(
             "biaxial test, σ3 = {} kPa, e0 = {:.3}, φp = {:.1}°",
@@ -414,6 +633,33 @@ pub fn shear_pictures(
         None,
         &out.join("curves.png"),
     )?;
+    if !b.masks.is_empty() {
+        let mut series = vec![(format!("by wall ({})", summary.boundary), pts)];
+        for (k, m) in b.masks.iter().enumerate() {
+            series.push((
+                format!("mask {}", m.name),
+                b.mask_records
+                    .iter()
+                    .map(|r| {
+                        (
+                            100.0 * r.axial_strain,
+                            r.measures[k].stress_ratio,
+                            100.0 * r.measures[k].volumetric_strain,
+                        )
+                    })
+                    .collect(),
+            ));
+        }
+        plots::curves(
+            &series,
+            &format!(
+                "by wall and by mask, δ = {}°, σ3 = {} kPa",
+                spec.tilt_angle_deg, summary.confining_pressure_kpa
+            ),
+            None,
+            &out.join("masks.png"),
+        )?;
+    }
     let (bounds, overlay, what) = match &b.membrane {
         None => (wall_box(world), Vec::new(), String::new()),
         Some(m) => {

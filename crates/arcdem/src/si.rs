@@ -6,6 +6,7 @@ use crate::config::Config;
 use anyhow::{anyhow, Result};
 use arcdem_core::contact::law::LawSpec;
 use arcdem_core::dynamics::LocalDamping;
+use arcdem_core::measure::{MaskParams, MaskShape};
 use arcdem_core::protocol::biaxial::FlexibleParams;
 use arcdem_core::protocol::pluviation::Stiffening;
 use arcdem_core::protocol::specimen::Trim;
@@ -180,6 +181,34 @@ pub fn biaxial(c: &Config, mix: &ParticleMix) -> Result<BiaxialParams> {
             hold_local_damping: c.run.local_damping,
             hold_max_wall_speed: mm(c.specimen.max_wall_speed_mm_s),
         },
+        masks: masks(c, mix)?,
+    })
+}
+
+/// The masks of `[masks]` (SI).
+pub fn masks(c: &Config, _mix: &ParticleMix) -> Result<MaskParams> {
+    let m = &c.masks;
+    let mut shapes: Vec<MaskShape> = m
+        .presets
+        .iter()
+        .map(|n| MaskShape::Preset { name: n.clone() })
+        .collect();
+    shapes.extend(m.polygons.iter().map(|p| {
+        MaskShape::Polygon {
+            name: p.name.clone(),
+            points: p
+                .points_mm
+                .iter()
+                .map(|q| Vec2::new(mm(q[0]), mm(q[1])))
+                .collect(),
+        }
+    }));
+    Ok(MaskParams {
+        shapes,
+        min_particles: m.min_particles,
+        vertices_per_side: m.vertices_per_side,
+        redefine_strain: m.redefine_strain,
+        pitch: mm(m.void_ratio_pitch_mm),
     })
 }
 

@@ -1076,9 +1076,20 @@ fn the_shipped_square_pack_fits_every_delta_from_anywhere() {
 #[test]
 fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
     let flex = "test.boundary=\"flexible\"";
+    // the whole mask redefined at 1 % (and its strain composed) within the resumed span too
+    let redefine = "masks.redefine_strain=0.01";
     let dir = root().join("flex-full");
     run_ok(
-        &tiny(&["run", "--quiet", "--set", specimen_gz(), "--set", flex]),
+        &tiny(&[
+            "run",
+            "--quiet",
+            "--set",
+            specimen_gz(),
+            "--set",
+            flex,
+            "--set",
+            redefine,
+        ]),
         &dir,
     );
     let s = json(dir.join("summary.json"));
@@ -1134,6 +1145,8 @@ fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
                 specimen_gz(),
                 "--set",
                 flex,
+                "--set",
+                redefine,
                 "--stop-at-step",
                 &stop,
             ]),
@@ -1157,5 +1170,12 @@ fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
                 assert_eq!(&s2[k], v, "{name}: summary.json {k}");
             }
         }
+        assert_eq!(
+            std::fs::read_to_string(d.join("masks.csv")).unwrap(),
+            std::fs::read_to_string(dir.join("masks.csv")).unwrap(),
+            "{name}: masks.csv differs"
+        );
     }
+    // the whole mask was redefined once (at 1 %) and its strain carried on
+    assert_eq!(s["masks"]["whole"]["redefinitions"], 1);
 }

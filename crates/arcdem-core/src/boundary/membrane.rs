@@ -663,22 +663,9 @@ impl Membrane {
         longest
     }
 
-    /// Before a step: detect again when due (interval or a stretched edge), then set the
-    /// membrane's external forces and torques on the chain particles (and clear those of the
-    /// particles that left the chain).
-    pub fn apply(&mut self, world: &mut World) -> Result<(), SimError> {
-        let due = world.step_index >= self.detected_at + self.params.interval;
-        if due {
-            self.detect(world)?;
-        } else if self.needs_detection(world) {
-            self.stretched_detections += 1;
-            self.detect(world)?;
-        }
-        let p = &mut world.particles;
-        for &i in &self.loaded {
-            p.external_force[i as usize] = Vec2::ZERO;
-            p.external_torque[i as usize] = 0.0;
-        }
+    /// The membrane's loads now: (particle, force, point of application), the chains' pressure
+    /// forces and the pushes on the loose grains (at their centroids).
+    pub fn point_loads(&self, world: &World) -> Vec<(u32, Vec2, Vec2)> {
         let [l, r] = self.sides(world);
         let mut loads = Vec::with_capacity(2 * (l.len() + r.len()));
         self.side_loads(&self.left, &l, &mut loads);
@@ -700,6 +687,26 @@ impl Membrane {
                 loads.push((i, n * (self.params.pressure * width), x));
             }
         }
+        loads
+    }
+
+    /// Before a step: detect again when due (interval or a stretched edge), then set the
+    /// membrane's external forces and torques on the chain particles (and clear those of the
+    /// particles that left the chain).
+    pub fn apply(&mut self, world: &mut World) -> Result<(), SimError> {
+        let due = world.step_index >= self.detected_at + self.params.interval;
+        if due {
+            self.detect(world)?;
+        } else if self.needs_detection(world) {
+            self.stretched_detections += 1;
+            self.detect(world)?;
+        }
+        let p = &mut world.particles;
+        for &i in &self.loaded {
+            p.external_force[i as usize] = Vec2::ZERO;
+            p.external_torque[i as usize] = 0.0;
+        }
+        let loads = self.point_loads(world);
         let p = &mut world.particles;
         let mut loaded = Vec::with_capacity(loads.len());
         for (i, f, at) in loads {

@@ -117,6 +117,129 @@ pub struct MaskMeasure {
     pub rattling_vertices: usize,
     /// The attached polygon is still simple (false: its numbers are not trustworthy).
     pub valid: bool,
+    /// Times the mask was redefined before this measure.
+    #[serde(default)]
+    pub redefinitions: u32,
+}
+
+/// A mask to set up at the start of shearing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum MaskShape {
+    /// `whole` (the specimen less one largest grain length all round), `up`, `mid`,
+    /// `bottom` (0.6 W × 0.2 H, centred at 0.8, 0.5 and 0.2 H): Tong et al.'s Figures 9 and 14.
+    Preset {
+        /// the preset's name
+        name: String,
+    },
+    /// A polygon, its points relative to the specimen's bottom-left corner at the start of
+    /// shearing (m).
+    Polygon {
+        /// the mask's name
+        name: String,
+        /// vertices (m)
+        points: Vec<Vec2>,
+    },
+}
+
+impl MaskShape {
+    /// The mask's name.
+    pub fn name(&self) -> &str {
+        match self {
+            MaskShape::Preset { name } | MaskShape::Polygon { name, .. } => name,
+        }
+    }
+}
+
+/// The preset names.
+pub const PRESETS: [&str; 4] = ["whole", "up", "mid", "bottom"];
+
+/// The masks of a test and how they are measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MaskParams {
+    /// The masks.
+    pub shapes: Vec<MaskShape>,
+    /// Fewest particles a mask may hold.
+    pub min_particles: usize,
+    /// Vertices per side of a preset rectangle.
+    pub vertices_per_side: usize,
+    /// Flexible boundary: redefine the whole mask every this much axial strain (0 = never).
+    pub redefine_strain: f64,
+    /// Pitch of the void-ratio raster (m).
+    pub pitch: f64,
+}
+
+impl Default for MaskParams {
+    fn default() -> Self {
+        MaskParams {
+            shapes: Vec::new(),
+            min_particles: 30,
+            vertices_per_side: 6,
+            redefine_strain: 0.04,
+            pitch: 1e-4,
+        }
+    }
+}
+
+/// The polygon of a mask shape in a specimen of bounding box [x0, y0, x1, y1] (m), `grain`
+/// its largest grain length; a preset's rectangle has `per_side` vertices a side. None for an
+/// unknown preset.
+pub fn shape_polygon(
+    shape: &MaskShape,
+    bounds: [f64; 4],
+    grain: f64,
+    per_side: usize,
+) -> Option<Vec<Vec2>> {
+    let [x0, y0, x1, y1] = bounds;
+    let (w, h) = (x1 - x0, y1 - y0);
+    let rect = |a: f64, b: f64, c: f64, d: f64| {
+        let corners = [
+            Vec2::new(a, b),
+            Vec2::new(c, b),
+            Vec2::new(c, d),
+            Vec2::new(a, d),
+        ];
+        let n = per_side.max(1);
+        let mut v = Vec::with_capacity(4 * n);
+        for k in 0..4 {
+            let (p, q) = (corners[k], corners[(k + 1) % 4]);
+            for j in 0..n {
+                v.push(p + (q - p) * (j as f64 / n as f64));
+            }
+        }
+        v
+    };
+    let band = |yc: f64| {
+        rect(
+            x0 + 0.2 * w,
+            y0 + (yc - 0.1) * h,
+            x0 + 0.8 * w,
+            y0 + (yc + 0.1) * h,
+        )
+    };
+    match shape {
+        MaskShape::Preset { name } => match name.as_str() {
+            "whole" => Some(rect(x0 + grain, y0 + grain, x1 - grain, y1 - grain)),
+            "up" => Some(band(0.8)),
+            "mid" => Some(band(0.5)),
+            "bottom" => Some(band(0.2)),
+            _ => None,
+        },
+        MaskShape::Polygon { points, .. } => {
+            Some(points.iter().map(|&p| p + Vec2::new(x0, y0)).collect())
+        }
+    }
+}
+
+/// The masks' measures at one record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MaskRecord {
+    /// Step index.
+    pub step: u64,
+    /// Axial strain ε1 of the test.
+    pub axial_strain: f64,
+    /// One per mask, in the masks' order.
+    pub measures: Vec<MaskMeasure>,
 }
 
 /// The first pair of crossing edges of a closed polygon, if any.
@@ -334,15 +457,22 @@ impl Mask {
             }
         }
         let p = &world.particles;
-        let mut vertices: Vec<u32> = poly
-            .iter()
-            .map(|&v| {
-                (0..p.len())
-                    .filter(|&i| p.contacts[i] >= 2)
-                    .min_by(|&a, &b| (p.pos[a] - v).norm2().total_cmp(&(p.pos[b] - v).norm2()))
-                    .unwrap_or(0) as u32
-            })
-            .collect();
+        let mut vertices = Vec::with_capacity(poly.len());
+        for &v in &poly {
+            let nearest = (0..p.len())
+                .filter(|&i| p.contacts[i] >= 2)
+                .min_by(|&a, &b| (p.pos[a] - v).norm2().total_cmp(&(p.pos[b] - v).norm2()));
+            match nearest {
+                Some(i) => vertices.push(i as u32),
+                None => {
+                    return Err(MaskError::TooFewParticles {
+                        name,
+                        found: 0,
+                        need: min_particles,
+                    })
+                }
+            }
+        }
         vertices.dedup();
         while vertices.len() > 1 && vertices.first() == vertices.last() {
             vertices.pop();
@@ -489,6 +619,7 @@ impl Mask {
                 .filter(|&&i| p.contacts[i as usize] < 2)
                 .count(),
             valid: crossing_edges(&poly).is_none(),
+            redefinitions: self.redefinitions,
         }
     }
 }

@@ -10,7 +10,7 @@ mod stress;
 mod walls;
 
 pub use fabric::{axial_fabric, contact_fabric, coordination_number, orientation_fabric, Fabric};
-pub use mask::{Mask, MaskError, MaskMeasure};
+pub use mask::{Mask, MaskError, MaskMeasure, MaskParams, MaskRecord, MaskShape};
 pub use shear::{BiaxialRecord, ShearStatistics};
 pub use stress::{contact_stress, mean_stress};
 pub use walls::{friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};

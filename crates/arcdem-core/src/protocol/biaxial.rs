@@ -23,9 +23,13 @@
 use super::specimen::{set_servo_targets, solid_area};
 use crate::boundary::{AxisControl, Membrane, MembraneParams};
 use crate::dynamics::LocalDamping;
+use crate::measure::mask::{point_loads, shape_polygon};
 pub use crate::measure::shear::BiaxialRecord;
 use crate::measure::shear::{self, ShearStatistics};
-use crate::measure::{coordination_number, friction_angle, WallStresses, BOTTOM, LEFT, RIGHT, TOP};
+use crate::measure::{
+    coordination_number, friction_angle, Mask, MaskParams, MaskRecord, WallStresses, BOTTOM, LEFT,
+    RIGHT, TOP,
+};
 use crate::{SimError, World};
 use serde::{Deserialize, Serialize};
 
@@ -136,6 +140,9 @@ pub struct BiaxialParams {
     /// The membrane and its hold (used by [`Boundary::Flexible`] only).
     #[serde(default)]
     pub flexible: FlexibleParams,
+    /// The masks (none by default).
+    #[serde(default)]
+    pub masks: MaskParams,
 }
 
 /// The membrane of a flexible test and the hold before shearing (SI; lengths relative to the
@@ -263,6 +270,18 @@ pub struct Biaxial {
     /// The longest chain edge seen at a record (m; flexible boundary only).
     #[serde(default)]
     pub max_chain_edge: f64,
+    /// The masks, set up at the start of shearing.
+    #[serde(default)]
+    pub masks: Vec<Mask>,
+    /// Their measures at every record.
+    #[serde(default)]
+    pub mask_records: Vec<MaskRecord>,
+    /// Axial strain of the whole mask's next redefinition (flexible boundary).
+    #[serde(default)]
+    pub next_redefinition: f64,
+    /// The masks have been attached (at the first record of the shear).
+    #[serde(default)]
+    pub masks_set_up: bool,
 }
 
 impl super::Stage for Biaxial {
@@ -331,13 +350,17 @@ impl Biaxial {
             width_track: (ws.width, 0.0),
             outline0: Vec::new(),
             max_chain_edge: 0.0,
+            masks: Vec::new(),
+            mask_records: Vec::new(),
+            next_redefinition: 0.0,
+            masks_set_up: false,
             params,
         };
         if b.params.boundary == Boundary::Flexible {
             b.start_hold(world)?;
         } else {
             set_servo_targets(world, b.params.pressure);
-            b.start_shear(world);
+            b.start_shear(world)?;
         }
         Ok(b)
     }
@@ -419,8 +442,9 @@ impl Biaxial {
         (err, world.unbalanced_force_ratio(), sum / n.max(1) as f64)
     }
 
-    /// Start shearing from the present state: H0, A0, the platen speed and its ramp.
-    fn start_shear(&mut self, world: &mut World) {
+    /// Start shearing from the present state: H0, A0, the platen speed and its ramp, the
+    /// masks.
+    fn start_shear(&mut self, world: &mut World) -> Result<(), SimError> {
         let h = platen_distance(world);
         let area = self.area(world);
         let v = self.params.strain_rate * h;
@@ -470,6 +494,127 @@ impl Biaxial {
             }
         }
         self.set_platen_speed(world);
+        // the masks are attached at the first record, after a step has counted the contacts
+        self.masks.clear();
+        self.masks_set_up = false;
+        self.next_redefinition = self.params.masks.redefine_strain;
+        Ok(())
+    }
+
+    /// The specimen's outline now (the walls' rectangle, or the membrane's polygon) and its
+    /// bounding box.
+    fn outline(&self, world: &World) -> (Vec<crate::Vec2>, [f64; 4]) {
+        let poly = match &self.membrane {
+            Some(m) => m.polygon(world),
+            None => {
+                let w = &world.walls;
+                let (x0, x1) = (w[LEFT].point.x, w[RIGHT].point.x);
+                let (y0, y1) = (w[BOTTOM].point.y, w[TOP].point.y);
+                vec![
+                    crate::Vec2::new(x0, y0),
+                    crate::Vec2::new(x1, y0),
+                    crate::Vec2::new(x1, y1),
+                    crate::Vec2::new(x0, y1),
+                ]
+            }
+        };
+        let mut b = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
+        for q in &poly {
+            b = [b[0].min(q.x), b[1].min(q.y), b[2].max(q.x), b[3].max(q.y)];
+        }
+        (poly, b)
+    }
+
+    /// Attach the masks of `params.masks` (or only the one named `only`) to the particles.
+    fn set_up_masks(&self, world: &World, only: Option<&str>) -> Result<Vec<Mask>, SimError> {
+        let mp = &self.params.masks;
+        let (outline, bounds) = self.outline(world);
+        let grain = 2.0
+            * world
+                .shapes
+                .iter()
+                .map(|s| s.bounding_radius())
+                .fold(0.0, f64::max);
+        let err = |why: String| SimError::Mask {
+            step: world.step_index,
+            why,
+        };
+        let mut out = Vec::new();
+        for shape in &mp.shapes {
+            if only.is_some_and(|n| n != shape.name()) {
+                continue;
+            }
+            let poly = shape_polygon(shape, bounds, grain, mp.vertices_per_side)
+                .ok_or_else(|| err(format!("mask \"{}\": no such preset", shape.name())))?;
+            out.push(
+                Mask::attach(shape.name(), &poly, world, &outline, mp.min_particles)
+                    .map_err(|e| err(e.to_string()))?,
+            );
+        }
+        Ok(out)
+    }
+
+    /// Measure every mask now (and under the flexible boundary redefine the whole mask when
+    /// due, carrying its strain).
+    fn record_masks(&mut self, world: &World, axial_strain: f64) -> Result<(), SimError> {
+        if !self.masks_set_up {
+            self.masks = self.set_up_masks(world, None)?;
+            self.masks_set_up = true;
+        }
+        if self.masks.is_empty() {
+            return Ok(());
+        }
+        let r = self.params.masks.redefine_strain;
+        if self.membrane.is_some() && r > 0.0 && axial_strain >= self.next_redefinition - 1e-12 {
+            self.next_redefinition += r;
+            let shape = self
+                .params
+                .masks
+                .shapes
+                .iter()
+                .find(|s| s.name() == "whole");
+            if let (Some(k), Some(shape)) =
+                (self.masks.iter().position(|m| m.name == "whole"), shape)
+            {
+                let mp = &self.params.masks;
+                let (outline, bounds) = self.outline(world);
+                let grain = 2.0
+                    * world
+                        .shapes
+                        .iter()
+                        .map(|s| s.bounding_radius())
+                        .fold(0.0, f64::max);
+                let poly = shape_polygon(shape, bounds, grain, mp.vertices_per_side)
+                    .expect("a preset set up before");
+                self.masks[k] = self.masks[k]
+                    .redefine(&poly, world, &outline, mp.min_particles)
+                    .map_err(|e| SimError::Mask {
+                        step: world.step_index,
+                        why: format!("redefining at ε1 = {:.2} %: {e}", 100.0 * axial_strain),
+                    })?;
+            }
+        }
+        let extra: Vec<(u32, crate::Vec2, crate::Vec2)> = match &self.membrane {
+            Some(m) => m
+                .point_loads(world)
+                .into_iter()
+                .map(|(i, f, x)| (i, x, f))
+                .collect(),
+            None => Vec::new(),
+        };
+        let loads = point_loads(world, &extra);
+        let pitch = self.params.masks.pitch;
+        let measures = self
+            .masks
+            .iter()
+            .map(|m| m.measure(world, &loads, pitch))
+            .collect();
+        self.mask_records.push(MaskRecord {
+            step: world.step_index,
+            axial_strain,
+            measures,
+        });
+        Ok(())
     }
 
     /// Fraction of the full platen speed now: the smoothstep s(x) = x²(3 − 2x) of
@@ -545,7 +690,7 @@ impl Biaxial {
         (self.axial_strain(world) / self.params.max_axial_strain).clamp(0.0, 1.0)
     }
 
-    fn record(&mut self, world: &World) {
+    fn record(&mut self, world: &World) -> Result<(), SimError> {
         let ws = self.stresses(world);
         let area = self.area(world);
         let p = 0.5 * (ws.sigma1 + ws.sigma3);
@@ -602,6 +747,7 @@ impl Biaxial {
             ],
         });
         self.next_record += self.params.record_strain;
+        self.record_masks(world, (self.h0 - ws.height) / self.h0)
     }
 
     /// Before a membrane step: detect/apply the membrane, track w̄ and its rate, set the
@@ -663,12 +809,12 @@ impl Biaxial {
             }
             world.step()?;
             if self.holding {
-                self.check_hold(world);
+                self.check_hold(world)?;
                 continue;
             }
             let eps = self.axial_strain(world);
             if eps >= self.next_record - 1e-12 || eps >= self.params.max_axial_strain {
-                self.record(world);
+                self.record(world)?;
                 if eps >= self.params.max_axial_strain {
                     self.done = true;
                 }
@@ -679,10 +825,10 @@ impl Biaxial {
 
     /// While holding, every 100 steps: end the hold (and start shearing) at equilibrium or
     /// after `hold_max_time`.
-    fn check_hold(&mut self, world: &mut World) {
+    fn check_hold(&mut self, world: &mut World) -> Result<(), SimError> {
         let steps = world.step_index;
         if !steps.is_multiple_of(100) {
-            return;
+            return Ok(());
         }
         let f = &self.params.flexible;
         let (err, ubf, speed) = self.hold_state(world);
@@ -691,7 +837,7 @@ impl Biaxial {
             && speed <= f.hold_max_mean_speed;
         let elapsed = world.time - self.start_time;
         if !(converged || elapsed >= f.hold_max_time) {
-            return;
+            return Ok(());
         }
         let area = self.area(world);
         let h = platen_distance(world);
@@ -704,7 +850,7 @@ impl Biaxial {
             hold.platen_stress_error = err;
             hold.unbalanced_ratio = ubf;
         }
-        self.start_shear(world);
+        self.start_shear(world)
     }
 
     /// The peak of σ1/σ3 (after the first record): (index, ratio); see [`shear::peak`].

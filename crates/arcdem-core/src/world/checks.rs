@@ -68,6 +68,14 @@ pub enum SimError {
         /// what is wrong
         why: String,
     },
+    /// A mask cannot be set up or redefined.
+    #[error("step {step}: {why}")]
+    Mask {
+        /// step index
+        step: u64,
+        /// what is wrong
+        why: String,
+    },
     /// An overlap grew beyond the allowed fraction of the smaller particle's half-width.
     #[error("step {step}: runaway overlap {ratio:.3} × half-width at particle {particle} (time step too large or stiffness too low?)")]
     RunawayOverlap {

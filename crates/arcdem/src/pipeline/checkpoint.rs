@@ -190,9 +190,10 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
     ];
     match point {
         ResumePoint::Shearing => false,
-        ResumePoint::Consolidated => one_of(&shear_only),
+        ResumePoint::Consolidated => one_of(&shear_only) || key.starts_with("masks."),
         ResumePoint::Consolidating => {
             one_of(&shear_only)
+                || key.starts_with("masks.")
                 || one_of(&[
                     "specimen.max_time_s",
                     "specimen.stress_tolerance",

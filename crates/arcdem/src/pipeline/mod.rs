@@ -43,7 +43,7 @@ pub enum Goal {
 }
 
 /// Every file a run folder can hold but its config and job (a new run removes them first).
-pub const OUTPUT_FILES: [&str; 14] = [
+pub const OUTPUT_FILES: [&str; 16] = [
     CHECKPOINT,
     "pack.json",
     "pack_summary.json",
@@ -58,6 +58,8 @@ pub const OUTPUT_FILES: [&str; 14] = [
     "summary.json",
     "curves.png",
     "final.png",
+    "masks.csv",
+    "masks.png",
 ];
 
 /// Where a saved pack or specimen named in the config is read from: the path as given (absolute,

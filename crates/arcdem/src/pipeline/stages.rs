@@ -223,6 +223,7 @@ impl Pipeline {
         let (bx, spec) = (&shearing.biaxial, &shearing.specimen);
         let out = &self.out;
         report::write_history(&out.join("history.csv"), bx)?;
+        report::write_masks(&out.join("masks.csv"), bx)?;
         if !ok {
             return Ok(Outcome::Stopped(world.step_index));
         }

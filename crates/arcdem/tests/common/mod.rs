@@ -9,8 +9,9 @@ pub fn arcdem() -> Command {
     Command::new(env!("CARGO_BIN_EXE_arcdem"))
 }
 
-/// The shrunk pipeline: a 300-particle master pack in a 25 mm container, a 17 × 17 mm specimen.
-pub const TINY: [&str; 16] = [
+/// The shrunk pipeline: a 300-particle master pack in a 25 mm container, a 17 × 17 mm specimen
+/// (its up, mid and bottom masks hold a handful of particles: the minimum is lowered).
+pub const TINY: [&str; 18] = [
     "--set",
     "particles.count=300",
     "--set",
@@ -27,6 +28,8 @@ pub const TINY: [&str; 16] = [
     "test.max_axial_strain=0.02",
     "--set",
     "run.checkpoint_interval_s=0.5",
+    "--set",
+    "masks.min_particles=3",
 ];
 
 /// `args` followed by the TINY overrides.
