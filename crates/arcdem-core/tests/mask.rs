@@ -231,3 +231,43 @@ fn bad_masks_are_refused_naming_the_mask() {
     let e = Mask::attach("line", &line, &w, &out, 10).unwrap_err();
     assert!(matches!(e, MaskError::TooFewVertices { count: 2, .. }));
 }
+
+#[test]
+fn a_wall_contact_point_is_where_the_grain_touches_the_wall() {
+    // a disc pressed into a frictional floor and dragged sideways: its wall force has a
+    // tangential part, so the point is found from the torque, not just the foot of the centre
+    let shapes = vec![Polyarc::disc(R).unwrap()];
+    let params = WorldParams {
+        dt: 1e-7,
+        skin: 0.2 * R,
+        ..WorldParams::default()
+    };
+    let mut w = World::new(shapes, LawSpec::default().build().unwrap(), params);
+    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.5));
+    let id = w.add_particle(0, Vec2::new(3.0 * R, R - 1e-5), 0.0, 7800.0);
+    let mut x = 0.0;
+    for _ in 0..20 {
+        w.particles.vel[id] = Vec2::new(0.01, 0.0);
+        w.particles.omega[id] = 0.0;
+        w.particles.pos[id].y = R - 1e-5;
+        x = w.particles.pos[id].x; // where the step computes the contact
+        w.step().unwrap();
+    }
+    let f = w.wall_forces();
+    assert_eq!(f.len(), 1);
+    let c = f[0];
+    assert!(
+        c.force.x.abs() > 1e-3 * c.force.y,
+        "no tangential force: {:?}",
+        c.force
+    );
+    // the overlap's centroid lies below the centre, less than the depth (1e-5 m) into the
+    // wall; the point found is where the force's line of action through it meets the wall line
+    let slack = 1e-5 * (c.force.x / c.force.y).abs();
+    assert!(
+        (c.point.x - x).abs() <= slack + 1e-15,
+        "{:?} vs x = {x}",
+        c.point
+    );
+    assert!(c.point.y.abs() < 1e-15);
+}

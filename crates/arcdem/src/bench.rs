@@ -181,6 +181,7 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
         &mut p.inertia,
         &mut p.external_fx,
         &mut p.external_fy,
+        &mut p.external_torque,
     ] {
         v.clear();
     }
@@ -218,6 +219,8 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
                 .extend(q.external_fx.iter().map(|&f| if fx { -f } else { f }));
             p.external_fy
                 .extend(q.external_fy.iter().map(|&f| if fy { -f } else { f }));
+            p.external_torque
+                .extend(q.external_torque.iter().map(|&t| turn * t));
             out.pairs
                 .extend(st.pairs.iter().map(|&[a, b]| [a + k, b + k]));
             out.pair_history

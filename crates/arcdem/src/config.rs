@@ -615,6 +615,9 @@ impl Config {
             if !PRESETS.contains(&p.as_str()) {
                 bail!("masks.presets: unknown preset \"{p}\" (known: whole, up, mid, bottom)");
             }
+            if names.contains(&p.as_str()) {
+                bail!("masks.presets: \"{p}\" is listed twice");
+            }
             names.push(p);
         }
         let (w, h) = (self.specimen.width_mm, self.specimen.height_mm);

@@ -372,7 +372,7 @@ fn mask_stats(b: &Biaxial) -> MaskStats {
     use arcdem_core::measure::curve::running_mean_peak;
     let recs = &b.mask_records;
     let mut per_mask = std::collections::BTreeMap::new();
-    let mut warnings = Vec::new();
+    let mut warnings = b.mask_notes.clone();
     let strain: Vec<f64> = recs.iter().map(|r| r.axial_strain).collect();
     for (k, m) in b.masks.iter().enumerate() {
         let ratio: Vec<f64> = recs.iter().map(|r| r.measures[k].stress_ratio).collect();
@@ -386,11 +386,15 @@ fn mask_stats(b: &Biaxial) -> MaskStats {
                     Some((_, b)) if b >= r => best,
                     _ => Some((i, r)),
                 });
-        let smooth = if strain.len() > 1 {
-            running_mean_peak(&strain[1..], &ratio[1..], SMOOTHING_WINDOW_STRAIN)
-        } else {
-            None
-        };
+        // the running mean over the finite ratios after the first record
+        let (es, rs): (Vec<f64>, Vec<f64>) = strain
+            .iter()
+            .zip(&ratio)
+            .skip(1)
+            .filter(|(_, r)| r.is_finite())
+            .map(|(&e, &r)| (e, r))
+            .unzip();
+        let smooth = running_mean_peak(&es, &rs, SMOOTHING_WINDOW_STRAIN);
         let (pk, pr) = peak.unwrap_or((0, f64::NAN));
         let sr = smooth.map(|s| s.1).unwrap_or(f64::NAN);
         let first = recs.first().map(|r| &r.measures[k]);

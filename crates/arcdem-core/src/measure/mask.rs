@@ -44,7 +44,7 @@ pub enum MaskError {
         b: usize,
     },
     /// A vertex lies outside the specimen.
-    #[error("mask \"{name}\": vertex {vertex} at ({x:.2}, {y:.2}) mm lies outside the specimen")]
+    #[error("mask \"{name}\": vertex {vertex} at ({x:.2}, {y:.2}) mm or the edge from it lies outside the specimen")]
     Outside {
         /// mask name
         name: String,
@@ -231,6 +231,36 @@ pub fn shape_polygon(
     }
 }
 
+/// `n` points following a closed counter-clockwise outline at `depth` inside it: points
+/// evenly spaced along it by length, each moved along the inward normal of the outline
+/// smoothed over ± `depth` of length (a membrane chain is jagged at the grain scale).
+pub fn inset_outline(outline: &[Vec2], depth: f64, n: usize) -> Vec<Vec2> {
+    let m = outline.len();
+    let mut cum = vec![0.0; m + 1];
+    for k in 0..m {
+        cum[k + 1] = cum[k] + (outline[(k + 1) % m] - outline[k]).norm();
+    }
+    let total = cum[m];
+    let at = |s: f64| {
+        let s = s.rem_euclid(total);
+        let k = cum
+            .partition_point(|&c| c <= s)
+            .saturating_sub(1)
+            .min(m - 1);
+        let (a, b) = (outline[k], outline[(k + 1) % m]);
+        let len = cum[k + 1] - cum[k];
+        a + (b - a) * if len > 0.0 { (s - cum[k]) / len } else { 0.0 }
+    };
+    (0..n)
+        .map(|j| {
+            let s = total * j as f64 / n as f64;
+            let t = at(s + depth) - at(s - depth);
+            let inward = t.perp() * (1.0 / t.norm().max(1e-300));
+            at(s) + inward * depth
+        })
+        .collect()
+}
+
 /// The masks' measures at one record.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MaskRecord {
@@ -266,6 +296,21 @@ pub fn crossing_edges(poly: &[Vec2]) -> Option<(usize, usize)> {
     None
 }
 
+/// True when the segment a → b crosses an edge of the closed polygon.
+fn edge_leaves(poly: &[Vec2], a: Vec2, b: Vec2) -> bool {
+    let n = poly.len();
+    (0..n).any(|k| {
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        let d = (b - a).cross(q - p);
+        if d == 0.0 {
+            return false;
+        }
+        let t = (p - a).cross(q - p) / d;
+        let u = (p - a).cross(b - a) / d;
+        (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)
+    })
+}
+
 /// The fraction of the segment a → b inside the closed polygon.
 pub fn inside_fraction(poly: &[Vec2], a: Vec2, b: Vec2) -> f64 {
     let n = poly.len();
@@ -282,7 +327,7 @@ pub fn inside_fraction(poly: &[Vec2], a: Vec2, b: Vec2) -> f64 {
         }
         let t = (p - a).cross(f) / d;
         let u = (p - a).cross(e) / d;
-        if t > 0.0 && t < 1.0 && (0.0..1.0).contains(&u) {
+        if t > 0.0 && t < 1.0 && (0.0..=1.0).contains(&u) {
             if m < ts.len() {
                 ts[m] = t;
                 m += 1;
@@ -447,7 +492,8 @@ impl Mask {
             });
         }
         for (k, v) in poly.iter().enumerate() {
-            if !inside_polygon(specimen, *v) {
+            let next = poly[(k + 1) % poly.len()];
+            if !inside_polygon(specimen, *v) || edge_leaves(specimen, *v, next) {
                 return Err(MaskError::Outside {
                     name,
                     vertex: k,
@@ -473,11 +519,14 @@ impl Mask {
                 }
             }
         }
-        vertices.dedup();
-        while vertices.len() > 1 && vertices.first() == vertices.last() {
-            vertices.pop();
+        // one vertex per particle: a particle met again further on would pinch the polygon
+        let mut seen = std::collections::HashSet::new();
+        vertices.retain(|&i| seen.insert(i));
+        let mut attached: Vec<Vec2> = vertices.iter().map(|&i| p.pos[i as usize]).collect();
+        if polygon_area_centroid(&attached).0 < 0.0 {
+            vertices.reverse();
+            attached.reverse();
         }
-        let attached: Vec<Vec2> = vertices.iter().map(|&i| p.pos[i as usize]).collect();
         if attached.len() < 3 {
             return Err(MaskError::TooFewVertices {
                 name,
@@ -588,7 +637,8 @@ impl Mask {
         let s = symmetric(s).map(|row| row.map(|v| v * scale));
         let sc = symmetric(sc).map(|row| row.map(|v| v * scale));
         let pr = principal(&s);
-        let ratio = pr[0] / pr[1];
+        // a mask with no compressive minor stress has no ratio (NaN, left out of the peaks)
+        let ratio = if pr[1] > 0.0 { pr[0] / pr[1] } else { f64::NAN };
         let ids: Vec<usize> = (0..p.len()).filter(|&i| inside[i]).collect();
         let coordination =
             ids.iter().map(|&i| p.contacts[i] as f64).sum::<f64>() / ids.len().max(1) as f64;

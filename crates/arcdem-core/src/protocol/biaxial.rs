@@ -23,12 +23,12 @@
 use super::specimen::{set_servo_targets, solid_area};
 use crate::boundary::{AxisControl, Membrane, MembraneParams};
 use crate::dynamics::LocalDamping;
-use crate::measure::mask::{point_loads, shape_polygon};
+use crate::measure::mask::{inset_outline, point_loads, shape_polygon};
 pub use crate::measure::shear::BiaxialRecord;
 use crate::measure::shear::{self, ShearStatistics};
 use crate::measure::{
-    coordination_number, friction_angle, Mask, MaskParams, MaskRecord, WallStresses, BOTTOM, LEFT,
-    RIGHT, TOP,
+    coordination_number, friction_angle, Mask, MaskError, MaskParams, MaskRecord, MaskShape,
+    WallStresses, BOTTOM, LEFT, RIGHT, TOP,
 };
 use crate::{SimError, World};
 use serde::{Deserialize, Serialize};
@@ -282,6 +282,9 @@ pub struct Biaxial {
     /// The masks have been attached (at the first record of the shear).
     #[serde(default)]
     pub masks_set_up: bool,
+    /// What went wrong setting up or redefining a mask (left out, kept its vertices).
+    #[serde(default)]
+    pub mask_notes: Vec<String>,
 }
 
 impl super::Stage for Biaxial {
@@ -354,6 +357,7 @@ impl Biaxial {
             mask_records: Vec::new(),
             next_redefinition: 0.0,
             masks_set_up: false,
+            mask_notes: Vec::new(),
             params,
         };
         if b.params.boundary == Boundary::Flexible {
@@ -525,9 +529,16 @@ impl Biaxial {
         (poly, b)
     }
 
-    /// Attach the masks of `params.masks` (or only the one named `only`) to the particles.
-    fn set_up_masks(&self, world: &World, only: Option<&str>) -> Result<Vec<Mask>, SimError> {
-        let mp = &self.params.masks;
+    /// The polygon of a mask shape now. Under the flexible boundary the whole mask follows
+    /// the membrane's outline one largest grain inside it (the specimen bulges: a rectangle in
+    /// its bounding box would leave it near the platens); otherwise the preset's rectangle in
+    /// the specimen's bounding box, or the config's polygon.
+    fn mask_polygon(
+        &self,
+        world: &World,
+        shape: &MaskShape,
+        per_side: usize,
+    ) -> Option<Vec<crate::Vec2>> {
         let (outline, bounds) = self.outline(world);
         let grain = 2.0
             * world
@@ -535,21 +546,61 @@ impl Biaxial {
                 .iter()
                 .map(|s| s.bounding_radius())
                 .fold(0.0, f64::max);
-        let err = |why: String| SimError::Mask {
-            step: world.step_index,
-            why,
-        };
+        if self.membrane.is_some() && shape.name() == "whole" {
+            if let MaskShape::Preset { .. } = shape {
+                return Some(inset_outline(&outline, grain, 4 * per_side.max(1)));
+            }
+        }
+        shape_polygon(shape, bounds, grain, per_side)
+    }
+
+    /// Attach the masks of `params.masks` (or only the one named `only`) to the particles. A
+    /// preset whose polygon cannot be attached with `vertices_per_side` vertices a side (two
+    /// vertices on one particle make it cross itself on a small specimen) is tried with half
+    /// as many, down to one; one that still fails is left out with a warning. A mask of the
+    /// config that fails stops the test with the reason, naming the mask.
+    fn set_up_masks(&mut self, world: &World, only: Option<&str>) -> Result<Vec<Mask>, SimError> {
+        let mp = self.params.masks.clone();
+        let (outline, _) = self.outline(world);
         let mut out = Vec::new();
         for shape in &mp.shapes {
             if only.is_some_and(|n| n != shape.name()) {
                 continue;
             }
-            let poly = shape_polygon(shape, bounds, grain, mp.vertices_per_side)
-                .ok_or_else(|| err(format!("mask \"{}\": no such preset", shape.name())))?;
-            out.push(
-                Mask::attach(shape.name(), &poly, world, &outline, mp.min_particles)
-                    .map_err(|e| err(e.to_string()))?,
-            );
+            let preset = matches!(shape, MaskShape::Preset { .. });
+            let mut per_side = mp.vertices_per_side.max(1);
+            let attached = loop {
+                let poly =
+                    self.mask_polygon(world, shape, per_side)
+                        .ok_or_else(|| SimError::Mask {
+                            step: world.step_index,
+                            why: format!("mask \"{}\": no such preset", shape.name()),
+                        })?;
+                match Mask::attach(shape.name(), &poly, world, &outline, mp.min_particles) {
+                    Ok(m) => break Ok(m),
+                    Err(e)
+                        if preset
+                            && per_side > 1
+                            && !matches!(e, MaskError::TooFewParticles { .. }) =>
+                    {
+                        per_side /= 2;
+                    }
+                    Err(e) => break Err(e),
+                }
+            };
+            match attached {
+                Ok(m) => out.push(m),
+                Err(e) if preset => self.mask_notes.push(format!(
+                    "{e}: left out (set up at step {})",
+                    world.step_index
+                )),
+                Err(e) => {
+                    return Err(SimError::Mask {
+                        step: world.step_index,
+                        why: e.to_string(),
+                    })
+                }
+            }
         }
         Ok(out)
     }
@@ -565,33 +616,43 @@ impl Biaxial {
             return Ok(());
         }
         let r = self.params.masks.redefine_strain;
-        if self.membrane.is_some() && r > 0.0 && axial_strain >= self.next_redefinition - 1e-12 {
+        let last = axial_strain >= self.params.max_axial_strain - 1e-12;
+        if self.membrane.is_some()
+            && r > 0.0
+            && !last
+            && axial_strain >= self.next_redefinition - 1e-12
+        {
             self.next_redefinition += r;
+            let k = self.masks.iter().position(|m| m.name == "whole");
             let shape = self
                 .params
                 .masks
                 .shapes
                 .iter()
-                .find(|s| s.name() == "whole");
-            if let (Some(k), Some(shape)) =
-                (self.masks.iter().position(|m| m.name == "whole"), shape)
-            {
-                let mp = &self.params.masks;
-                let (outline, bounds) = self.outline(world);
-                let grain = 2.0
-                    * world
-                        .shapes
-                        .iter()
-                        .map(|s| s.bounding_radius())
-                        .fold(0.0, f64::max);
-                let poly = shape_polygon(shape, bounds, grain, mp.vertices_per_side)
-                    .expect("a preset set up before");
-                self.masks[k] = self.masks[k]
-                    .redefine(&poly, world, &outline, mp.min_particles)
-                    .map_err(|e| SimError::Mask {
-                        step: world.step_index,
-                        why: format!("redefining at ε1 = {:.2} %: {e}", 100.0 * axial_strain),
-                    })?;
+                .find(|s| s.name() == "whole")
+                .cloned();
+            if let (Some(k), Some(shape)) = (k, shape) {
+                let mp = self.params.masks.clone();
+                let (outline, _) = self.outline(world);
+                let mut per_side = mp.vertices_per_side.max(1);
+                let redone = loop {
+                    let poly = self
+                        .mask_polygon(world, &shape, per_side)
+                        .expect("a preset set up before");
+                    match self.masks[k].redefine(&poly, world, &outline, mp.min_particles) {
+                        Ok(m) => break Ok(m),
+                        Err(_) if per_side > 1 => per_side /= 2,
+                        Err(e) => break Err(e),
+                    }
+                };
+                match redone {
+                    Ok(m) => self.masks[k] = m,
+                    // keep measuring the old one
+                    Err(e) => self.mask_notes.push(format!(
+                        "redefining at ε1 = {:.2} %: {e}; the mask kept its former vertices",
+                        100.0 * axial_strain
+                    )),
+                }
             }
         }
         let extra: Vec<(u32, crate::Vec2, crate::Vec2)> = match &self.membrane {

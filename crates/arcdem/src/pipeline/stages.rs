@@ -228,6 +228,10 @@ impl Pipeline {
             return Ok(Outcome::Stopped(world.step_index));
         }
         let summary = Summary::of(&self.cfg, spec, bx, &world, self.elapsed());
+        // a mask left out or kept at its former vertices (rattling vertices: summary.json only)
+        for w in &bx.mask_notes {
+            eprintln!("warning: {w}");
+        }
         write_atomic(&out.join("summary.json"), summary.to_json()?.as_bytes())?;
         report::shear_pictures(out, &world, bx, spec, &summary)?;
         let _ = std::fs::remove_file(out.join(CHECKPOINT));
