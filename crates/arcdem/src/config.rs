@@ -22,7 +22,8 @@ pub fn preset(name: &str) -> Result<&'static str> {
 }
 
 /// Keys that a config file may leave out (they have a default); `--set` may add them.
-pub const OPTIONAL_KEYS: [&str; 7] = [
+pub const OPTIONAL_KEYS: [&str; 8] = [
+    "run.vtk_interval_strain",
     "pack.friction_deg",
     "pack.stiffening_time_s",
     "test.ramp_strain",
@@ -324,6 +325,14 @@ pub struct RunConfig {
     pub local_damping: f64,
     /// Write a checkpoint every this many seconds of wall time.
     pub checkpoint_interval_s: f64,
+    /// ParaView snapshots (vtk/, *.pvd) every this much axial strain while shearing, and at
+    /// its start and end; 0 = none.
+    #[serde(default = "default_vtk_interval")]
+    pub vtk_interval_strain: f64,
+}
+
+fn default_vtk_interval() -> f64 {
+    0.01
 }
 
 impl Config {
@@ -604,6 +613,7 @@ impl Config {
         }
         fraction("run.local_damping", r.local_damping)?;
         positive("run.checkpoint_interval_s", r.checkpoint_interval_s)?;
+        non_negative("run.vtk_interval_strain", r.vtk_interval_strain)?;
         self.validate_masks()
     }
 

@@ -9,6 +9,7 @@ mod pipeline;
 mod plots;
 mod report;
 mod si;
+mod vtk;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};

@@ -182,6 +182,7 @@ pub fn biaxial(c: &Config, mix: &ParticleMix) -> Result<BiaxialParams> {
             hold_max_wall_speed: mm(c.specimen.max_wall_speed_mm_s),
         },
         masks: masks(c, mix)?,
+        snapshot_strain: c.run.vtk_interval_strain,
     })
 }
 

@@ -143,6 +143,10 @@ pub struct BiaxialParams {
     /// The masks (none by default).
     #[serde(default)]
     pub masks: MaskParams,
+    /// Pause for a snapshot every this much axial strain, at the start and at the end
+    /// ([`Biaxial::snapshot_due`]; 0 = never). The caller writes it.
+    #[serde(default)]
+    pub snapshot_strain: f64,
 }
 
 /// The membrane of a flexible test and the hold before shearing (SI; lengths relative to the
@@ -285,6 +289,18 @@ pub struct Biaxial {
     /// What went wrong setting up or redefining a mask (left out, kept its vertices).
     #[serde(default)]
     pub mask_notes: Vec<String>,
+    /// Every particle's angle at the start of shearing (rad): rotations are measured from it.
+    #[serde(default)]
+    pub angle0: Vec<f64>,
+    /// A snapshot is due now: `advance` stopped for it (the caller writes it and clears this).
+    #[serde(default)]
+    pub snapshot_due: bool,
+    /// The axial strain of every snapshot so far.
+    #[serde(default)]
+    pub snapshot_strains: Vec<f64>,
+    /// Axial strain of the next snapshot.
+    #[serde(default)]
+    pub next_snapshot: f64,
 }
 
 impl super::Stage for Biaxial {
@@ -358,6 +374,10 @@ impl Biaxial {
             next_redefinition: 0.0,
             masks_set_up: false,
             mask_notes: Vec::new(),
+            angle0: Vec::new(),
+            snapshot_due: false,
+            snapshot_strains: Vec::new(),
+            next_snapshot: 0.0,
             params,
         };
         if b.params.boundary == Boundary::Flexible {
@@ -498,6 +518,9 @@ impl Biaxial {
             }
         }
         self.set_platen_speed(world);
+        self.angle0 = world.particles.angle.clone();
+        self.next_snapshot = 0.0;
+        self.snapshot_strains.clear();
         // the masks are attached at the first record, after a step has counted the contacts
         self.masks.clear();
         self.masks_set_up = false;
@@ -879,6 +902,13 @@ impl Biaxial {
                 if eps >= self.params.max_axial_strain {
                     self.done = true;
                 }
+            }
+            let every = self.params.snapshot_strain;
+            if every > 0.0 && (eps >= self.next_snapshot - 1e-12 || self.done) {
+                self.snapshot_due = true;
+                self.snapshot_strains.push(eps);
+                self.next_snapshot = ((eps / every + 1e-9).floor() + 1.0) * every;
+                return Ok(());
             }
         }
         Ok(())

@@ -80,10 +80,11 @@ impl PipelineStage for Consolidation {
     }
 }
 
-/// A shear with the specimen report its summary needs.
+/// A shear with the specimen report its summary needs, and where its ParaView snapshots go.
 pub struct Shearing {
     pub specimen: SpecimenInfo,
     pub biaxial: Biaxial,
+    pub out: std::path::PathBuf,
 }
 
 impl arcdem_core::protocol::Stage for Shearing {
@@ -92,11 +93,24 @@ impl arcdem_core::protocol::Stage for Shearing {
         world: &mut World,
         steps: u64,
     ) -> Result<(), arcdem_core::protocol::StageError> {
-        self.biaxial.advance(world, steps)?;
-        Ok(())
+        let target = world.step_index + steps;
+        loop {
+            if self.biaxial.snapshot_due {
+                let b = &self.biaxial;
+                let k = b.snapshot_strains.len() - 1;
+                crate::vtk::write_snapshot(&self.out, k, world, b, &b.snapshot_strains).map_err(
+                    |e| arcdem_core::protocol::StageError::Unreachable(format!("{e:#}")),
+                )?;
+                self.biaxial.snapshot_due = false;
+            }
+            if self.biaxial.done || world.step_index >= target {
+                return Ok(());
+            }
+            self.biaxial.advance(world, target - world.step_index)?;
+        }
     }
     fn is_done(&self) -> bool {
-        self.biaxial.done
+        self.biaxial.done && !self.biaxial.snapshot_due
     }
     fn report(&self, world: &World) -> arcdem_core::protocol::Progress {
         arcdem_core::protocol::Stage::report(&self.biaxial, world)
@@ -175,6 +189,7 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
         "test.membrane_probe_ratio",
         "test.membrane_interval_steps",
         "test.membrane_hold_max_time_s",
+        "run.vtk_interval_strain",
     ];
     // what only the consolidation and later stages read (not the law: the pack has been
     // stiffened to it, and a specimen trimmed with another would start pre-stressed)

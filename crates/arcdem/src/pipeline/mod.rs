@@ -43,7 +43,7 @@ pub enum Goal {
 }
 
 /// Every file a run folder can hold but its config and job (a new run removes them first).
-pub const OUTPUT_FILES: [&str; 16] = [
+pub const OUTPUT_FILES: [&str; 19] = [
     CHECKPOINT,
     "pack.json",
     "pack_summary.json",
@@ -60,6 +60,9 @@ pub const OUTPUT_FILES: [&str; 16] = [
     "final.png",
     "masks.csv",
     "masks.png",
+    "particles.pvd",
+    "contacts.pvd",
+    "boundary.pvd",
 ];
 
 /// Where a saved pack or specimen named in the config is read from: the path as given (absolute,
@@ -239,6 +242,8 @@ impl Pipeline {
                 .filter(|f| !f.is_empty())
                 .filter_map(|f| std::fs::canonicalize(resolve_input(f)).ok())
                 .collect();
+            // the snapshots of a former run (a folder only arcdem writes)
+            let _ = std::fs::remove_dir_all(self.out.join("vtk"));
             for stale in OUTPUT_FILES {
                 let path = self.out.join(stale);
                 let named = std::fs::canonicalize(&path).is_ok_and(|p| inputs.contains(&p));

@@ -218,7 +218,11 @@ impl Pipeline {
             None => Biaxial::start(si::biaxial(&self.cfg, &self.mix)?, &mut world)
                 .map_err(|e| anyhow!("shearing could not start: {e}"))?,
         };
-        let mut shearing = Shearing { specimen, biaxial };
+        let mut shearing = Shearing {
+            specimen,
+            biaxial,
+            out: self.out.clone(),
+        };
         let ok = self.drive(goal, &mut world, &mut shearing, &self.law)?;
         let (bx, spec) = (&shearing.biaxial, &shearing.specimen);
         let out = &self.out;
