@@ -283,6 +283,7 @@ fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World,
         wall_friction: 10f64.to_radians().tan(),
         flexible: Default::default(),
         masks: Default::default(),
+        snapshot_strain: 0.0,
     };
     let mut b = Biaxial::start(params, &mut w).unwrap();
     while !b.done {
@@ -445,6 +446,7 @@ fn saved_state_round_trips_and_resumes_bit_for_bit() {
         wall_friction: 0.2,
         flexible: Default::default(),
         masks: Default::default(),
+        snapshot_strain: 0.0,
     };
     let mut ba = Biaxial::start(params, &mut a).unwrap();
     ba.advance(&mut a, 3000).unwrap();
@@ -680,6 +682,7 @@ fn the_membrane_holds_sigma3_and_shears_to_20_percent_without_losing_a_particle(
         wall_friction: 10f64.to_radians().tan(),
         flexible: Default::default(),
         masks: Default::default(),
+        snapshot_strain: 0.0,
     };
     let mut b = Biaxial::start(params, &mut w).unwrap();
     assert_eq!(w.walls.len(), 2, "the lateral walls are replaced");
