@@ -139,9 +139,8 @@ pub fn write_snapshot(
         s[0][1] -= 0.5 * (r.x * f.y + r.y * f.x);
         s[1][1] -= r.y * f.y;
     }
-    for i in 0..n {
+    for (i, s) in stress.iter_mut().enumerate() {
         let a = world.shapes[p.shape[i] as usize].area() / fraction;
-        let s = &mut stress[i];
         s[1][0] = s[0][1];
         for row in s.iter_mut() {
             for v in row.iter_mut() {
