@@ -182,7 +182,15 @@ const HISTORY_COLUMNS: &str = "step,time_s,axial_strain,volumetric_strain,sigma1
 sigma3_wall_kpa,stress_ratio_wall,void_ratio,coordination_number,inertial_number,\
 unbalanced_force_ratio,width_mm,height_mm,sigma_bottom_kpa,sigma_top_kpa,sigma_left_kpa,\
 sigma_right_kpa,shear_bottom_n_per_m,shear_top_n_per_m,shear_left_n_per_m,shear_right_n_per_m,\
-damping_power_ratio";
+damping_power_ratio,area_mm2,mean_width_mm";
+
+/// The masks.csv columns, in order (docs/outputs.md).
+const MASK_COLUMNS: &str = "step,axial_strain,mask,sigma_xx_kpa,sigma_yy_kpa,sigma_xy_kpa,\
+sigma1_kpa,sigma3_kpa,principal_angle_deg,stress_ratio,friction_angle_deg,sigma_xx_centroid_kpa,\
+sigma_yy_centroid_kpa,sigma_xy_centroid_kpa,strain_xx,strain_yy,strain_xy,volumetric_strain,\
+void_ratio,particles,coordination_number,fabric_direction_deg,fabric_magnitude,\
+contact_fabric_direction_deg,contact_fabric_anisotropy,area_mm2,rattling_vertices,valid,\
+redefinitions";
 
 #[test]
 fn pack_writes_its_files_and_a_settled_pack() {
@@ -247,15 +255,32 @@ fn run_writes_every_output_with_its_columns_and_keys() {
         "specimen_summary.json",
         "history.csv",
         "summary.json",
+        "masks.csv",
+        "particles.pvd",
+        "contacts.pvd",
+        "boundary.pvd",
+        "vtk/particles_0000.vtu",
+        "vtk/contacts_0000.vtu",
+        "vtk/boundary_0000.vtu",
     ] {
         assert!(dir.join(f).is_file(), "run: missing {f}");
     }
+    // masks.csv: its columns, a row per record and mask (the four presets)
+    let masks = std::fs::read_to_string(dir.join("masks.csv")).unwrap();
+    let mut ml = masks.lines();
+    assert_eq!(ml.next().unwrap(), MASK_COLUMNS, "masks.csv header");
+    assert_eq!(
+        ml.count() as u64,
+        4 * s["records"].as_u64().unwrap(),
+        "a masks.csv row per record and mask"
+    );
     for f in [
         "specimen.png",
         "specimen_sizes.png",
         "specimen_rose.png",
         "curves.png",
         "final.png",
+        "masks.png",
     ] {
         assert_png(&dir.join(f));
     }
@@ -308,11 +333,40 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "steps",
             "time_step_s",
             "geometry_failures",
+            "initial_area_mm2",
+            "initial_mean_width_mm",
+            "escaped_particles",
+            "membrane_detections",
+            "membrane_stretched_detections",
+            "membrane_crossings",
+            "membrane_loose_particles",
+            "membrane_max_edge_mm",
+            "membrane_max_gap_mm",
+            "membrane_envelope_error",
+            "membrane_hold_time_s",
+            "membrane_hold_steps",
+            "membrane_hold_converged",
+            "membrane_hold_platen_stress_error",
+            "membrane_hold_void_ratio_walls",
+            "membrane_hold_void_ratio_start",
+            "membrane_hold_void_ratio_end",
+            "membrane_hold_height_change_mm",
+            "peak_stress_ratio_mask",
+            "peak_friction_angle_mask_deg",
+            "peak_stress_ratio_mask_smoothed",
+            "peak_friction_angle_mask_smoothed_deg",
+            "masks",
+            "mask_nonuniformity",
+            "mask_mid_over_ends",
+            "mask_warnings",
             "wall_time_s",
             "seed",
         ],
         "summary.json",
     );
+    // rigid walls: the membrane's keys are null; the whole mask has a peak
+    assert!(s["escaped_particles"].is_null() && s["membrane_detections"].is_null());
+    assert!(s["peak_friction_angle_mask_deg"].as_f64().unwrap() > 0.0);
     // φ = asin((R − 1)/(R + 1)), for the raw and (tightened: added) the smoothed peak
     for (ratio, angle) in [
         ("peak_stress_ratio_wall", "peak_friction_angle_wall_deg"),
@@ -746,7 +800,12 @@ fn impossible_requests_fail_before_any_physics() {
             vec!["test.confining_pressure_kpa=-200"],
             "test.confining_pressure_kpa",
         ),
-        (vec!["test.boundary=\"flexible\""], "not implemented yet"),
+        (vec!["masks.presets=[\"whole\", \"left\"]"], "masks.presets"),
+        (
+            vec!["masks.polygons=[{name=\"bow\", points_mm=[[2,2],[8,8],[8,2],[2,8]]}]"],
+            "self-intersecting",
+        ),
+        (vec!["test.membrane_probe_ratio=1.5"], "test.membrane_probe_ratio"),
         (vec!["test.boundary=\"rigid_c\""], "test.boundary"),
         (
             vec!["specimen.target_void_ratio=0.05"],
