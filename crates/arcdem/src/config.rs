@@ -96,6 +96,38 @@ pub struct Config {
     /// Masks measured inside the specimen while shearing (omitted: the four presets).
     #[serde(default)]
     pub masks: MasksConfig,
+    /// Localisation pictures while shearing (omitted: at 15 %).
+    #[serde(default)]
+    pub localisation: LocalisationConfig,
+}
+
+/// `[localisation]`: the grid painted at the start of shearing and the particles' rotations,
+/// drawn at these axial strains (docs/theory.md §5.4).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocalisationConfig {
+    /// Axial strains of the pictures (beyond test.max_axial_strain: at the end).
+    #[serde(default = "default_localisation_strains")]
+    pub strains: Vec<f64>,
+    /// Grid cells across the specimen's height (square cells).
+    #[serde(default = "default_grid_cells")]
+    pub grid_cells: usize,
+}
+
+impl Default for LocalisationConfig {
+    fn default() -> Self {
+        LocalisationConfig {
+            strains: default_localisation_strains(),
+            grid_cells: default_grid_cells(),
+        }
+    }
+}
+
+fn default_localisation_strains() -> Vec<f64> {
+    vec![0.15]
+}
+fn default_grid_cells() -> usize {
+    24
 }
 
 /// `[masks]`: polygons attached to particles, measured at every record (docs/theory.md §5).
@@ -614,6 +646,17 @@ impl Config {
         fraction("run.local_damping", r.local_damping)?;
         positive("run.checkpoint_interval_s", r.checkpoint_interval_s)?;
         non_negative("run.vtk_interval_strain", r.vtk_interval_strain)?;
+        for (k, e) in self.localisation.strains.iter().enumerate() {
+            if !(*e > 0.0 && *e < 0.5) {
+                bail!("localisation.strains[{k}] must lie in (0, 0.5), got {e}");
+            }
+        }
+        if !(2..=400).contains(&self.localisation.grid_cells) {
+            bail!(
+                "localisation.grid_cells must lie in [2, 400], got {}",
+                self.localisation.grid_cells
+            );
+        }
         self.validate_masks()
     }
 

@@ -41,12 +41,30 @@ fn atomic_png(
 }
 
 /// How particles are coloured.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub enum Colouring {
     /// By size class.
     Size,
     /// By long-axis orientation (a cyclic hue over 180°).
     Orientation,
+    /// By a value per particle on a diverging scale: blue at −`limit`, white at 0, red at
+    /// +`limit` (clipped beyond).
+    Diverging {
+        /// one value per particle
+        values: Vec<f64>,
+        /// the value drawn full red (> 0)
+        limit: f64,
+    },
+}
+
+fn diverging(v: f64, limit: f64) -> RGBColor {
+    let t = (v / limit).clamp(-1.0, 1.0);
+    let w = (255.0 * (1.0 - t.abs())) as u8;
+    if t >= 0.0 {
+        RGBColor(255, w, w)
+    } else {
+        RGBColor(w, w, 255)
+    }
 }
 
 fn hue(h: f64) -> RGBColor {
@@ -113,9 +131,10 @@ pub fn draw_world(
                     to_px(g.x, g.y)
                 })
                 .collect();
-            let c = match colouring {
+            let c = match &colouring {
                 Colouring::Size => size_colours[p.shape[i] as usize % size_colours.len()],
                 Colouring::Orientation => hue(p.angle[i] / std::f64::consts::PI),
+                Colouring::Diverging { values, limit } => diverging(values[i], *limit),
             };
             root.draw(&Polygon::new(pts.clone(), c.filled()))
                 .map_err(err)?;

@@ -148,6 +148,8 @@ pub struct Summary {
     pub mask_mid_over_ends: Option<f64>,
     /// What went wrong with a mask (a rattling vertex, a polygon that crossed itself).
     pub mask_warnings: Vec<String>,
+    /// The shear band estimated from the particles' rotations at the end (null: none found).
+    pub shear_band: Option<ShearBandSummary>,
     /// At the end: (A − A_s/(1 − n))/(A_s/(1 − n)), the solid fraction 1 − n inside the
     /// polygon rasterised at a quarter of the smallest half-width (0 when the polygon
     /// envelops every particle).
@@ -188,6 +190,21 @@ impl Summary {
             mask_nonuniformity: ms.nonuniformity,
             mask_mid_over_ends: ms.mid_over_ends,
             mask_warnings: ms.warnings.clone(),
+            shear_band: {
+                let p = &world.particles;
+                let rot: Vec<f64> = (0..p.len())
+                    .map(|i| p.angle[i] - b.angle0.get(i).copied().unwrap_or(p.angle[i]))
+                    .collect();
+                arcdem_core::measure::fields::shear_band(&p.pos, &rot, b.params.mean_size).map(
+                    |s| ShearBandSummary {
+                        angle_deg: s.angle_deg,
+                        thickness_mm: s.thickness * 1e3,
+                        contrast: s.contrast,
+                        kind: s.kind,
+                        second_angle_deg: s.second_angle_deg,
+                    },
+                )
+            },
             peak_stress_ratio_wall: r,
             peak_friction_angle_wall_deg: friction_angle(r).to_degrees(),
             axial_strain_at_peak_wall: rec.get(k).map(|x| x.axial_strain),
@@ -340,6 +357,16 @@ pub fn write_masks(path: &Path, b: &Biaxial) -> Result<()> {
         }
     }
     write_atomic(path, &csv_bytes(&MASK_COLUMNS, &rows)?)
+}
+
+/// The estimated shear band in `summary.json` (docs/theory.md §5.4).
+#[derive(Clone, Debug, Serialize)]
+pub struct ShearBandSummary {
+    pub angle_deg: f64,
+    pub thickness_mm: f64,
+    pub contrast: f64,
+    pub kind: String,
+    pub second_angle_deg: Option<f64>,
 }
 
 /// The summary of one mask in `summary.json`.
@@ -748,4 +775,68 @@ pub fn void_ratio_note(e: f64, target: f64, tol: f64, compaction: Option<f64>) -
             "the consolidated specimen's void ratio {e:.4} is above the target {target} + {tol}: lower specimen.compaction_friction_deg"
         )
     }
+}
+
+/// `grid_E.png` and `rotation_E.png` at axial strain E (%): the grid painted at the start of
+/// shearing carried by the particles, and each particle's rotation since then (blue
+/// clockwise, red counter-clockwise), like the paper's Figures 12 and 13.
+pub fn localisation_pictures(out: &Path, world: &World, b: &Biaxial, cells: usize) -> Result<()> {
+    use arcdem_core::measure::fields::PaintedGrid;
+    if b.pos0.len() != world.particles.len() {
+        return Ok(());
+    }
+    let eps = 100.0 * b.axial_strain(world);
+    let p = &world.particles;
+    let bounds = |pts: &[Vec2]| {
+        let mut r = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
+        for q in pts {
+            r = [r[0].min(q.x), r[1].min(q.y), r[2].max(q.x), r[3].max(q.y)];
+        }
+        r
+    };
+    let grid = PaintedGrid::paint(&b.pos0, bounds(&b.pos0), cells);
+    let overlay: Vec<plots::Overlay> = grid
+        .lines(&p.pos)
+        .into_iter()
+        .map(|points| plots::Overlay {
+            points,
+            colour: (0, 0, 0),
+            width: 1.5,
+        })
+        .collect();
+    let reach = world
+        .shapes
+        .iter()
+        .map(|s| s.bounding_radius())
+        .fold(0.0, f64::max);
+    let [x0, y0, x1, y1] = bounds(&p.pos);
+    let view = [x0 - reach, y0 - reach, x1 + reach, y1 + reach];
+    let name = format!("{eps:.1}");
+    plots::draw_world(
+        world,
+        view,
+        Colouring::Size,
+        &format!("grid painted at the start of shearing, at ε1 = {eps:.1} %"),
+        &out.join(format!("grid_{name}.png")),
+        &overlay,
+    )?;
+    let rot: Vec<f64> = (0..p.len())
+        .map(|i| (p.angle[i] - b.angle0[i]).to_degrees())
+        .collect();
+    let mut mags: Vec<f64> = rot.iter().map(|r| r.abs()).collect();
+    mags.sort_by(f64::total_cmp);
+    let limit = mags[(0.95 * (mags.len() - 1) as f64) as usize].max(1e-6);
+    plots::draw_world(
+        world,
+        view,
+        Colouring::Diverging {
+            values: rot,
+            limit,
+        },
+        &format!(
+            "rotation since the start of shearing at ε1 = {eps:.1} %: blue −{limit:.0}° (clockwise) … white 0 … red +{limit:.0}°"
+        ),
+        &out.join(format!("rotation_{name}.png")),
+        &[],
+    )
 }

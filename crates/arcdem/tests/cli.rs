@@ -805,7 +805,10 @@ fn impossible_requests_fail_before_any_physics() {
             vec!["masks.polygons=[{name=\"bow\", points_mm=[[2,2],[8,8],[8,2],[2,8]]}]"],
             "self-intersecting",
         ),
-        (vec!["test.membrane_probe_ratio=1.5"], "test.membrane_probe_ratio"),
+        (
+            vec!["test.membrane_probe_ratio=1.5"],
+            "test.membrane_probe_ratio",
+        ),
         (vec!["test.boundary=\"rigid_c\""], "test.boundary"),
         (
             vec!["specimen.target_void_ratio=0.05"],

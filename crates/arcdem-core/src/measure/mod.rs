@@ -4,6 +4,7 @@
 
 pub mod curve;
 pub(crate) mod fabric;
+pub mod fields;
 pub mod mask;
 pub mod shear;
 mod stress;

@@ -292,6 +292,9 @@ pub struct Biaxial {
     /// Every particle's angle at the start of shearing (rad): rotations are measured from it.
     #[serde(default)]
     pub angle0: Vec<f64>,
+    /// Every particle's centroid at the start of shearing (m): the localisation grid's frame.
+    #[serde(default)]
+    pub pos0: Vec<crate::Vec2>,
     /// A snapshot is due now: `advance` stopped for it (the caller writes it and clears this).
     #[serde(default)]
     pub snapshot_due: bool,
@@ -375,6 +378,7 @@ impl Biaxial {
             masks_set_up: false,
             mask_notes: Vec::new(),
             angle0: Vec::new(),
+            pos0: Vec::new(),
             snapshot_due: false,
             snapshot_strains: Vec::new(),
             next_snapshot: 0.0,
@@ -519,6 +523,7 @@ impl Biaxial {
         }
         self.set_platen_speed(world);
         self.angle0 = world.particles.angle.clone();
+        self.pos0 = world.particles.pos.clone();
         self.next_snapshot = 0.0;
         self.snapshot_strains.clear();
         // the masks are attached at the first record, after a step has counted the contacts

@@ -85,6 +85,10 @@ pub struct Shearing {
     pub specimen: SpecimenInfo,
     pub biaxial: Biaxial,
     pub out: std::path::PathBuf,
+    /// The axial strains of the localisation pictures still to draw (ascending), and the grid
+    /// cells across the height.
+    pub fields: Vec<f64>,
+    pub grid_cells: usize,
 }
 
 impl arcdem_core::protocol::Stage for Shearing {
@@ -102,6 +106,24 @@ impl arcdem_core::protocol::Stage for Shearing {
                     |e| arcdem_core::protocol::StageError::Unreachable(format!("{e:#}")),
                 )?;
                 self.biaxial.snapshot_due = false;
+            }
+            // localisation pictures once their strain is passed (the rest at the end)
+            let eps = self.biaxial.axial_strain(world);
+            while let Some(&e) = self.fields.first() {
+                if !(eps >= e - 1e-12 || self.biaxial.done) {
+                    break;
+                }
+                self.fields.remove(0);
+                crate::report::localisation_pictures(
+                    &self.out,
+                    world,
+                    &self.biaxial,
+                    self.grid_cells,
+                )
+                .map_err(|e| arcdem_core::protocol::StageError::Unreachable(format!("{e:#}")))?;
+                if self.biaxial.done {
+                    self.fields.clear(); // one set at the end
+                }
             }
             if self.biaxial.done || world.step_index >= target {
                 return Ok(());
@@ -190,6 +212,8 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
         "test.membrane_interval_steps",
         "test.membrane_hold_max_time_s",
         "run.vtk_interval_strain",
+        "localisation.strains",
+        "localisation.grid_cells",
     ];
     // what only the consolidation and later stages read (not the law: the pack has been
     // stiffened to it, and a specimen trimmed with another would start pre-stressed)

@@ -242,8 +242,16 @@ impl Pipeline {
                 .filter(|f| !f.is_empty())
                 .filter_map(|f| std::fs::canonicalize(resolve_input(f)).ok())
                 .collect();
-            // the snapshots of a former run (a folder only arcdem writes)
+            // the snapshots of a former run (a folder only arcdem writes) and its pictures
             let _ = std::fs::remove_dir_all(self.out.join("vtk"));
+            for e in std::fs::read_dir(&self.out).into_iter().flatten().flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if (name.starts_with("grid_") || name.starts_with("rotation_"))
+                    && name.ends_with(".png")
+                {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
             for stale in OUTPUT_FILES {
                 let path = self.out.join(stale);
                 let named = std::fs::canonicalize(&path).is_ok_and(|p| inputs.contains(&p));

@@ -218,10 +218,27 @@ impl Pipeline {
             None => Biaxial::start(si::biaxial(&self.cfg, &self.mix)?, &mut world)
                 .map_err(|e| anyhow!("shearing could not start: {e}"))?,
         };
+        // the pictures not yet drawn (a resumed shear has passed some)
+        let now = if biaxial.start_time > 0.0 || !biaxial.records.is_empty() {
+            biaxial.axial_strain(&world)
+        } else {
+            0.0
+        };
+        let mut fields: Vec<f64> = self
+            .cfg
+            .localisation
+            .strains
+            .iter()
+            .copied()
+            .filter(|&e| e > now + 1e-12)
+            .collect();
+        fields.sort_by(f64::total_cmp);
         let mut shearing = Shearing {
             specimen,
             biaxial,
             out: self.out.clone(),
+            fields,
+            grid_cells: self.cfg.localisation.grid_cells,
         };
         let ok = self.drive(goal, &mut world, &mut shearing, &self.law)?;
         let (bx, spec) = (&shearing.biaxial, &shearing.specimen);

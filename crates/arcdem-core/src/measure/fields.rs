@@ -1,0 +1,346 @@
+//! Localisation fields (Tong et al. 2013 §3.2, Figures 12–13; docs/theory.md §5.4): a grid
+//! painted on the specimen at the start of shearing and carried by the particles, each
+//! particle's rotation since then, and an estimate of the shear band from the rotations.
+//!
+//! **Grid**: the nodes of a regular grid over the specimen are located, at the start of
+//! shearing, in the Delaunay triangulation of the particle centroids (`spade`), with their
+//! barycentric coordinates; a node's deformed position is the same combination of the three
+//! centroids now (piecewise-linear: exact for an affine motion of the centroids). Nodes outside
+//! the centroids' hull follow their nearest particle.
+//!
+//! **Band** (*choice*): the activity of particle i is |ω_i − median ω|, ω its rotation; for
+//! every direction θ (1° steps) the particles are binned by their distance from a line of
+//! direction θ (bins a band-width w = 6 d̄ wide, shifted by w/4), and the band is the (θ, bin)
+//! whose mean activity stands highest over the specimen's mean (its *contrast*). Its thickness
+//! is the width of the activity profile across it at half its height above the mean. A second
+//! band of the other slope with at least 0.7 × the first's contrast makes the pattern "X";
+//! else a band falling from left to right is "a" (Tatsuoka et al.'s type a, from the upper left
+//! towards the lower right corner) and one rising from left to right "b".
+
+use crate::math::Vec2;
+use serde::{Deserialize, Serialize};
+use spade::{DelaunayTriangulation, HasPosition, Point2, PositionInTriangulation, Triangulation};
+
+/// A grid painted on the specimen at the start of shearing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaintedGrid {
+    /// Nodes per row and per column.
+    pub nx: usize,
+    /// Rows of nodes.
+    pub ny: usize,
+    /// Each node: three particle ids and their barycentric weights.
+    pub weights: Vec<([usize; 3], [f64; 3])>,
+}
+
+#[derive(Clone, Copy)]
+struct Site {
+    at: Point2<f64>,
+    id: usize,
+}
+
+impl HasPosition for Site {
+    type Scalar = f64;
+    fn position(&self) -> Point2<f64> {
+        self.at
+    }
+}
+
+impl PaintedGrid {
+    /// Paint a grid of `cells` cells across the height (square cells) over `bounds`
+    /// [x0, y0, x1, y1] (m), on the centroids `pos0` at the start of shearing.
+    pub fn paint(pos0: &[Vec2], bounds: [f64; 4], cells: usize) -> PaintedGrid {
+        let [x0, y0, x1, y1] = bounds;
+        let h = (y1 - y0) / cells.max(1) as f64;
+        let nx = ((x1 - x0) / h).round().max(1.0) as usize + 1;
+        let ny = cells.max(1) + 1;
+        let sites: Vec<Site> = pos0
+            .iter()
+            .enumerate()
+            .map(|(id, p)| Site {
+                at: Point2::new(p.x, p.y),
+                id,
+            })
+            .collect();
+        let tri: DelaunayTriangulation<Site> =
+            DelaunayTriangulation::bulk_load(sites).unwrap_or_default();
+        let dx = (x1 - x0) / (nx - 1) as f64;
+        let mut weights = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                let q = Vec2::new(x0 + i as f64 * dx, y0 + j as f64 * h);
+                weights.push(Self::locate(&tri, q));
+            }
+        }
+        PaintedGrid { nx, ny, weights }
+    }
+
+    fn locate(tri: &DelaunayTriangulation<Site>, q: Vec2) -> ([usize; 3], [f64; 3]) {
+        let pt = Point2::new(q.x, q.y);
+        match tri.locate(pt) {
+            PositionInTriangulation::OnFace(f) => {
+                let f = tri.face(f);
+                let v = f.vertices();
+                let p: Vec<Vec2> = v
+                    .iter()
+                    .map(|v| Vec2::new(v.position().x, v.position().y))
+                    .collect();
+                let d = (p[1] - p[0]).cross(p[2] - p[0]);
+                let l1 = (q - p[0]).cross(p[2] - p[0]) / d;
+                let l2 = (p[1] - p[0]).cross(q - p[0]) / d;
+                (
+                    [v[0].data().id, v[1].data().id, v[2].data().id],
+                    [1.0 - l1 - l2, l1, l2],
+                )
+            }
+            PositionInTriangulation::OnEdge(e) => {
+                let e = tri.directed_edge(e);
+                let [a, b] = e.vertices();
+                let (pa, pb) = (a.position(), b.position());
+                let (pa, pb) = (Vec2::new(pa.x, pa.y), Vec2::new(pb.x, pb.y));
+                let t = ((q - pa).dot(pb - pa) / (pb - pa).norm2()).clamp(0.0, 1.0);
+                ([a.data().id, b.data().id, a.data().id], [1.0 - t, t, 0.0])
+            }
+            PositionInTriangulation::OnVertex(v) => {
+                let id = tri.vertex(v).data().id;
+                ([id; 3], [1.0, 0.0, 0.0])
+            }
+            _ => {
+                // outside the hull: the nearest particle carries the node
+                let id = tri.nearest_neighbor(pt).map(|v| v.data().id).unwrap_or(0);
+                ([id; 3], [1.0, 0.0, 0.0])
+            }
+        }
+    }
+
+    /// The grid's nodes now (row by row, nx a row), on the centroids `pos`.
+    pub fn nodes(&self, pos: &[Vec2]) -> Vec<Vec2> {
+        self.weights
+            .iter()
+            .map(|(ids, w)| pos[ids[0]] * w[0] + pos[ids[1]] * w[1] + pos[ids[2]] * w[2])
+            .collect()
+    }
+
+    /// The grid's lines now: its rows, then its columns.
+    pub fn lines(&self, pos: &[Vec2]) -> Vec<Vec<Vec2>> {
+        let n = self.nodes(pos);
+        let mut out = Vec::with_capacity(self.nx + self.ny);
+        for j in 0..self.ny {
+            out.push(n[j * self.nx..(j + 1) * self.nx].to_vec());
+        }
+        for i in 0..self.nx {
+            out.push((0..self.ny).map(|j| n[j * self.nx + i]).collect());
+        }
+        out
+    }
+}
+
+/// An estimated shear band.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShearBand {
+    /// Direction of the band from +x, CCW (degrees, in (−90, 90]).
+    pub angle_deg: f64,
+    /// Thickness across it (m).
+    pub thickness: f64,
+    /// Mean activity in the band over the specimen's mean.
+    pub contrast: f64,
+    /// "a" (falling from left to right), "b" (rising) or "X" (two crossing bands).
+    pub kind: String,
+    /// The second band's direction when the pattern is "X" (degrees).
+    pub second_angle_deg: Option<f64>,
+}
+
+/// Estimate the shear band from the particles' centroids `pos` and rotations `rotation` (rad),
+/// `size` the mean grain size (m). None with fewer than 10 particles.
+pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand> {
+    let n = pos.len();
+    if n < 10 {
+        return None;
+    }
+    let mut sorted = rotation.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[n / 2];
+    let act: Vec<f64> = rotation.iter().map(|r| (r - median).abs()).collect();
+    let mean = act.iter().sum::<f64>() / n as f64;
+    if !(mean > 0.0) {
+        return None;
+    }
+    let c = pos.iter().fold(Vec2::ZERO, |a, &p| a + p) * (1.0 / n as f64);
+    let w = 6.0 * size;
+    // (contrast, angle, offset) of the best bin for each direction
+    let best_at = |theta: f64| -> (f64, f64) {
+        let nrm = Vec2::new(-theta.sin(), theta.cos());
+        let s: Vec<f64> = pos.iter().map(|&p| (p - c).dot(nrm)).collect();
+        let (lo, hi) = s
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let mut best = (0.0, 0.0);
+        let mut start = lo;
+        while start + w <= hi + 1e-12 {
+            let (mut sum, mut k) = (0.0, 0usize);
+            for (si, ai) in s.iter().zip(&act) {
+                if *si >= start && *si < start + w {
+                    sum += ai;
+                    k += 1;
+                }
+            }
+            // a bin needs enough particles to mean anything
+            if k >= 10 {
+                let contrast = sum / k as f64 / mean;
+                if contrast > best.0 {
+                    best = (contrast, start + 0.5 * w);
+                }
+            }
+            start += 0.25 * w;
+        }
+        best
+    };
+    let scan: Vec<(f64, f64, f64)> = (-89..=90)
+        .map(|d| {
+            let t = (d as f64).to_radians();
+            let (k, off) = best_at(t);
+            (k, t, off)
+        })
+        .collect();
+    let first = scan
+        .iter()
+        .copied()
+        .fold((0.0, 0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    let (contrast, theta, offset) = first;
+    if contrast <= 1.0 {
+        return None;
+    }
+    // thickness: the activity profile across the band, its width at half height above mean
+    let nrm = Vec2::new(-theta.sin(), theta.cos());
+    let step = 0.5 * size;
+    let profile = |s0: f64| {
+        let (mut sum, mut k) = (0.0, 0usize);
+        for (p, a) in pos.iter().zip(&act) {
+            if ((*p - c).dot(nrm) - s0).abs() < 1.5 * size {
+                sum += a;
+                k += 1;
+            }
+        }
+        if k > 0 {
+            sum / k as f64
+        } else {
+            0.0
+        }
+    };
+    let peak = profile(offset);
+    let half = mean + 0.5 * (peak - mean);
+    let (mut up, mut down) = (offset, offset);
+    while profile(up + step) > half && up - offset < 100.0 * size {
+        up += step;
+    }
+    while profile(down - step) > half && offset - down < 100.0 * size {
+        down -= step;
+    }
+    let thickness = (up - down + step).max(step);
+    // a second band of the other slope
+    let second = scan
+        .iter()
+        .copied()
+        .filter(|x| x.1 * theta < 0.0 && (x.1 - theta).abs() > 30f64.to_radians())
+        .fold((0.0, 0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
+    let x_pattern = second.0 >= 0.7 * contrast && second.0 > 1.0;
+    let kind = if x_pattern {
+        "X"
+    } else if theta < 0.0 {
+        "a"
+    } else {
+        "b"
+    };
+    Some(ShearBand {
+        angle_deg: theta.to_degrees(),
+        thickness,
+        contrast,
+        kind: kind.to_string(),
+        second_angle_deg: x_pattern.then(|| second.1.to_degrees()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cloud() -> Vec<Vec2> {
+        // a jittered lattice of 40 × 80 points over 0.04 × 0.08 m
+        let mut v = Vec::new();
+        for j in 0..80 {
+            for i in 0..40 {
+                let jit = ((i * 7 + j * 13) % 11) as f64 * 1e-5;
+                v.push(Vec2::new(i as f64 * 1e-3 + jit, j as f64 * 1e-3 - jit));
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn the_grid_of_an_affine_motion_is_affine_and_a_rotation_leaves_it_undeformed() {
+        let p0 = cloud();
+        let g = PaintedGrid::paint(&p0, [0.002, 0.002, 0.037, 0.077], 12);
+        let n0 = g.nodes(&p0);
+        // pure shear: x → (1 + e) x, y → (1 − e) y
+        let e = 0.03;
+        let p1: Vec<Vec2> = p0
+            .iter()
+            .map(|q| Vec2::new((1.0 + e) * q.x, (1.0 - e) * q.y))
+            .collect();
+        for (a, b) in n0.iter().zip(g.nodes(&p1)) {
+            assert!((b - Vec2::new((1.0 + e) * a.x, (1.0 - e) * a.y)).norm() < 1e-12);
+        }
+        // a rigid rotation turns the grid without deforming it: every node's distance to the
+        // first node is kept
+        let p2: Vec<Vec2> = p0.iter().map(|q| q.rotate(0.3)).collect();
+        let n2 = g.nodes(&p2);
+        for k in 1..n0.len() {
+            let d0 = (n0[k] - n0[0]).norm();
+            let d2 = (n2[k] - n2[0]).norm();
+            assert!((d0 - d2).abs() < 1e-12, "node {k}");
+        }
+    }
+
+    #[test]
+    fn a_band_of_rotating_particles_is_found_with_its_slope() {
+        let p = cloud();
+        for (deg, kind) in [(-55.0f64, "a"), (50.0, "b")] {
+            let t = deg.to_radians();
+            let c = Vec2::new(0.02, 0.04);
+            let nrm = Vec2::new(-t.sin(), t.cos());
+            let rot: Vec<f64> = p
+                .iter()
+                .map(|&q| {
+                    if ((q - c).dot(nrm)).abs() < 3e-3 {
+                        0.2
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let b = shear_band(&p, &rot, 1e-3).unwrap();
+            assert_eq!(b.kind, kind, "{b:?}");
+            assert!((b.angle_deg - deg).abs() <= 3.0, "{b:?}");
+            assert!((b.thickness - 6e-3).abs() < 3e-3, "{b:?}");
+        }
+        // two crossing bands
+        let c = Vec2::new(0.02, 0.04);
+        let rot: Vec<f64> = p
+            .iter()
+            .map(|&q| {
+                let on = |deg: f64| {
+                    let t = deg.to_radians();
+                    ((q - c).dot(Vec2::new(-t.sin(), t.cos()))).abs() < 3e-3
+                };
+                if on(-55.0) || on(55.0) {
+                    0.2
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let b = shear_band(&p, &rot, 1e-3).unwrap();
+        assert_eq!(b.kind, "X", "{b:?}");
+        // no band in a uniform rotation
+        assert!(shear_band(&p, &vec![0.1; p.len()], 1e-3).is_none());
+    }
+}
