@@ -359,6 +359,7 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "mask_nonuniformity",
             "mask_mid_over_ends",
             "mask_warnings",
+            "shear_band",
             "wall_time_s",
             "seed",
         ],
