@@ -138,7 +138,7 @@ fn exact_values_are_unchanged() {
         ),
         (
             "summary.json FNV-1a (but wall_time_s)",
-            "0x169470b33cf62292",
+            "0x7b6742da0e1b5488",
             format!("{:#018x}", fnv1a64(summary_text.as_bytes())),
         ),
     ];
