@@ -645,10 +645,22 @@ impl Config {
         }
         fraction("run.local_damping", r.local_damping)?;
         positive("run.checkpoint_interval_s", r.checkpoint_interval_s)?;
-        non_negative("run.vtk_interval_strain", r.vtk_interval_strain)?;
+        if !(r.vtk_interval_strain == 0.0 || r.vtk_interval_strain >= 1e-4) {
+            bail!(
+                "run.vtk_interval_strain must be 0 (no snapshots) or at least 1e-4, got {}",
+                r.vtk_interval_strain
+            );
+        }
         for (k, e) in self.localisation.strains.iter().enumerate() {
             if !(*e > 0.0 && *e < 0.5) {
                 bail!("localisation.strains[{k}] must lie in (0, 0.5), got {e}");
+            }
+            let named = |x: f64| format!("{:.1}", 100.0 * x);
+            if self.localisation.strains[..k]
+                .iter()
+                .any(|&o| named(o) == named(*e))
+            {
+                bail!("localisation.strains[{k}] = {e} names the same pictures as an earlier strain (they are named by ε1 in % to 0.1)");
             }
         }
         if !(2..=400).contains(&self.localisation.grid_cells) {

@@ -780,7 +780,13 @@ pub fn void_ratio_note(e: f64, target: f64, tol: f64, compaction: Option<f64>) -
 /// `grid_E.png` and `rotation_E.png` at axial strain E (%): the grid painted at the start of
 /// shearing carried by the particles, and each particle's rotation since then (blue
 /// clockwise, red counter-clockwise), like the paper's Figures 12 and 13.
-pub fn localisation_pictures(out: &Path, world: &World, b: &Biaxial, cells: usize) -> Result<()> {
+pub fn localisation_pictures(
+    out: &Path,
+    world: &World,
+    b: &Biaxial,
+    cells: usize,
+    requested: f64,
+) -> Result<()> {
     use arcdem_core::measure::fields::PaintedGrid;
     if b.pos0.len() != world.particles.len() {
         return Ok(());
@@ -811,7 +817,8 @@ pub fn localisation_pictures(out: &Path, world: &World, b: &Biaxial, cells: usiz
         .fold(0.0, f64::max);
     let [x0, y0, x1, y1] = bounds(&p.pos);
     let view = [x0 - reach, y0 - reach, x1 + reach, y1 + reach];
-    let name = format!("{eps:.1}");
+    // named by the requested strain (the title says where it was drawn)
+    let name = format!("{:.1}", 100.0 * requested);
     plots::draw_world(
         world,
         view,

@@ -221,13 +221,15 @@ pub fn write_snapshot(
         slide.push(c.sliding as u8 as f64);
     }
     for w in world.wall_forces() {
+        // as for a pair: the line from the particle to the wall's point, the normal from the
+        // first to the second, the force on the second (the wall): −(the wall's on the particle)
         g.cell(&[p.pos[w.particle], w.point], CellType::Line);
-        let nrm = world.walls[w.wall].normal;
+        let nrm = -world.walls[w.wall].normal;
         point.push(w.point * 1e3);
         normal.push(nrm);
-        fnv.push(w.force.dot(nrm));
-        ftv.push(w.force.dot(nrm.perp()));
-        force.push(w.force);
+        fnv.push((-w.force).dot(nrm));
+        ftv.push((-w.force).dot(nrm.perp()));
+        force.push(-w.force);
         slide.push(0.0);
     }
     g.vector("contact_point_mm", point);

@@ -11,7 +11,8 @@
 //! **Band** (*choice*): the activity of particle i is |ω_i − median ω|, ω its rotation; for
 //! every direction θ (1° steps) the particles are binned by their distance from a line of
 //! direction θ (bins a band-width w = 6 d̄ wide, shifted by w/4), and the band is the (θ, bin)
-//! whose mean activity stands highest over the specimen's mean (its *contrast*). Its thickness
+//! whose mean activity stands highest over the specimen's mean (its *contrast*; below 1.25 no
+//! band is reported). Its thickness
 //! is the width of the activity profile across it at half its height above the mean. A second
 //! band of the other slope with at least 0.7 × the first's contrast makes the pattern "X";
 //! else a band falling from left to right is "a" (Tatsuoka et al.'s type a, from the upper left
@@ -134,6 +135,9 @@ impl PaintedGrid {
     }
 }
 
+/// The contrast below which no band is reported.
+pub const MIN_CONTRAST: f64 = 1.25;
+
 /// An estimated shear band.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShearBand {
@@ -153,7 +157,7 @@ pub struct ShearBand {
 /// `size` the mean grain size (m). None with fewer than 10 particles.
 pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand> {
     let n = pos.len();
-    if n < 10 {
+    if n < 10 || !(size > 0.0) {
         return None;
     }
     let mut sorted = rotation.to_vec();
@@ -206,7 +210,8 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
         .copied()
         .fold((0.0, 0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
     let (contrast, theta, offset) = first;
-    if contrast <= 1.0 {
+    // the best bin of any field beats its mean a little: a band must stand out
+    if contrast < MIN_CONTRAST {
         return None;
     }
     // thickness: the activity profile across the band, its width at half height above mean
@@ -240,9 +245,13 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
     let second = scan
         .iter()
         .copied()
-        .filter(|x| x.1 * theta < 0.0 && (x.1 - theta).abs() > 30f64.to_radians())
+        .filter(|x| {
+            // the angle between the two lines (directions are axial: fold into [0, π/2])
+            let d = (x.1 - theta).rem_euclid(std::f64::consts::PI);
+            x.1 * theta < 0.0 && d.min(std::f64::consts::PI - d) > 30f64.to_radians()
+        })
         .fold((0.0, 0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
-    let x_pattern = second.0 >= 0.7 * contrast && second.0 > 1.0;
+    let x_pattern = second.0 >= 0.7 * contrast && second.0 >= MIN_CONTRAST;
     let kind = if x_pattern {
         "X"
     } else if theta < 0.0 {

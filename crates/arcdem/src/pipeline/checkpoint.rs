@@ -119,6 +119,7 @@ impl arcdem_core::protocol::Stage for Shearing {
                     world,
                     &self.biaxial,
                     self.grid_cells,
+                    e,
                 )
                 .map_err(|e| arcdem_core::protocol::StageError::Unreachable(format!("{e:#}")))?;
                 if self.biaxial.done {
