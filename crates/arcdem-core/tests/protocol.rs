@@ -259,6 +259,28 @@ fn shear(boundary: Boundary, strain: f64) -> (World, Biaxial) {
     shear_with_ramp(boundary, strain, 0.0)
 }
 
+/// The shear of the consolidated specimen: σ3 = 100 kPa at I = 10⁻³, the paper's frictions.
+fn shear_params(boundary: Boundary, strain: f64, ramp_strain: f64, record: f64) -> BiaxialParams {
+    let m = mix();
+    BiaxialParams {
+        ramp_strain,
+        boundary,
+        pressure: 1e5,
+        max_axial_strain: strain,
+        strain_rate: BiaxialParams::strain_rate_for(1e-3, 1e5, 7800.0, m.mean_size().unwrap()),
+        relaxation: 0.5,
+        local_damping: 0.7,
+        record_strain: record,
+        mean_size: m.mean_size().unwrap(),
+        density: 7800.0,
+        friction: 30f64.to_radians().tan(),
+        wall_friction: 10f64.to_radians().tan(),
+        flexible: Default::default(),
+        masks: Default::default(),
+        snapshot_strain: 0.0,
+    }
+}
+
 fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World, Biaxial) {
     let (w0, _) = consolidated();
     let m = mix();
@@ -268,23 +290,7 @@ fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World,
         &w0.state(),
     )
     .unwrap();
-    let params = BiaxialParams {
-        ramp_strain,
-        boundary,
-        pressure: 1e5,
-        max_axial_strain: strain,
-        strain_rate: BiaxialParams::strain_rate_for(1e-3, 1e5, 7800.0, m.mean_size().unwrap()),
-        relaxation: 0.5,
-        local_damping: 0.7,
-        record_strain: 0.002,
-        mean_size: m.mean_size().unwrap(),
-        density: 7800.0,
-        friction: 30f64.to_radians().tan(),
-        wall_friction: 10f64.to_radians().tan(),
-        flexible: Default::default(),
-        masks: Default::default(),
-        snapshot_strain: 0.0,
-    };
+    let params = shear_params(boundary, strain, ramp_strain, 0.002);
     let mut b = Biaxial::start(params, &mut w).unwrap();
     while !b.done {
         b.advance(&mut w, 10_000).unwrap();
@@ -667,23 +673,7 @@ fn the_membrane_holds_sigma3_and_shears_to_20_percent_without_losing_a_particle(
         &w0.state(),
     )
     .unwrap();
-    let params = BiaxialParams {
-        ramp_strain: 0.005,
-        boundary: Boundary::Flexible,
-        pressure: 1e5,
-        max_axial_strain: 0.2,
-        strain_rate: BiaxialParams::strain_rate_for(1e-3, 1e5, 7800.0, m.mean_size().unwrap()),
-        relaxation: 0.5,
-        local_damping: 0.7,
-        record_strain: 0.005,
-        mean_size: m.mean_size().unwrap(),
-        density: 7800.0,
-        friction: 30f64.to_radians().tan(),
-        wall_friction: 10f64.to_radians().tan(),
-        flexible: Default::default(),
-        masks: Default::default(),
-        snapshot_strain: 0.0,
-    };
+    let params = shear_params(Boundary::Flexible, 0.2, 0.005, 0.005);
     let mut b = Biaxial::start(params, &mut w).unwrap();
     assert_eq!(w.walls.len(), 2, "the lateral walls are replaced");
     while b.holding {

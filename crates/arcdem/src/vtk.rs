@@ -18,7 +18,6 @@
 
 use crate::output::write_atomic;
 use anyhow::{Context, Result};
-use arcdem_core::measure::mask::point_loads;
 use arcdem_core::protocol::Biaxial;
 use arcdem_core::{Vec2, World};
 use std::path::Path;
@@ -116,21 +115,10 @@ pub fn write_snapshot(
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let p = &world.particles;
     let n = p.len();
-    let extra: Vec<(u32, Vec2, Vec2)> = match &b.membrane {
-        Some(m) => m
-            .point_loads(world)
-            .into_iter()
-            .map(|(i, f, x)| (i, x, f))
-            .collect(),
-        None => Vec::new(),
-    };
-    let loads = point_loads(world, &extra);
+    let loads = b.point_loads(world);
     // porosity inside the specimen, for the particles' stresses
     let area = b.area(world);
-    let solid: f64 = (0..n)
-        .map(|i| world.shapes[p.shape[i] as usize].area())
-        .sum();
-    let fraction = if area > 0.0 { solid / area } else { 1.0 };
+    let fraction = if area > 0.0 { b.solid_area / area } else { 1.0 };
     let mut stress = vec![[[0.0; 2]; 2]; n];
     for &(i, x, f) in &loads {
         let r = x - p.pos[i];

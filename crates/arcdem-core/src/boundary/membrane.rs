@@ -577,7 +577,7 @@ impl Membrane {
         polygon_area_centroid(&self.polygon(world))
     }
 
-    /// The pressure forces of one side's polyline: (particle, force, point of application),
+    /// The pressure forces of one side's polyline: (particle, point of application, force),
     /// in chain order, and their resultant.
     fn side_loads(&self, chain: &[Node], line: &[Vec2], out: &mut Vec<(u32, Vec2, Vec2)>) -> Vec2 {
         let s = self.params.pressure;
@@ -590,11 +590,11 @@ impl Membrane {
             let (a, b) = (k.checked_sub(1), (k < last - 1).then_some(k));
             match (a, b) {
                 (Some(a), Some(b)) => {
-                    out.push((chain[a].particle, f * 0.5, line[k]));
-                    out.push((chain[b].particle, f * 0.5, line[k + 1]));
+                    out.push((chain[a].particle, line[k], f * 0.5));
+                    out.push((chain[b].particle, line[k + 1], f * 0.5));
                 }
-                (None, Some(b)) => out.push((chain[b].particle, f, line[k + 1])),
-                (Some(a), None) => out.push((chain[a].particle, f, line[k])),
+                (None, Some(b)) => out.push((chain[b].particle, line[k + 1], f)),
+                (Some(a), None) => out.push((chain[a].particle, line[k], f)),
                 (None, None) => {}
             }
         }
@@ -663,7 +663,7 @@ impl Membrane {
         longest
     }
 
-    /// The membrane's loads now: (particle, force, point of application), the chains' pressure
+    /// The membrane's loads now: (particle, point of application, force), the chains' pressure
     /// forces and the pushes on the loose grains (at their centroids).
     pub fn point_loads(&self, world: &World) -> Vec<(u32, Vec2, Vec2)> {
         let [l, r] = self.sides(world);
@@ -684,7 +684,7 @@ impl Membrane {
                 let shape = &world.shapes[world.particles.shape[k] as usize];
                 let phi = n.perp().angle() - world.particles.angle[k];
                 let width = shape.support(phi) + shape.support(phi + std::f64::consts::PI);
-                loads.push((i, n * (self.params.pressure * width), x));
+                loads.push((i, x, n * (self.params.pressure * width)));
             }
         }
         loads
@@ -709,7 +709,7 @@ impl Membrane {
         let loads = self.point_loads(world);
         let p = &mut world.particles;
         let mut loaded = Vec::with_capacity(loads.len());
-        for (i, f, at) in loads {
+        for (i, at, f) in loads {
             let k = i as usize;
             p.external_force[k] += f;
             p.external_torque[k] += (at - p.pos[k]).cross(f);

@@ -459,15 +459,11 @@ impl Biaxial {
             .zip(widths)
             .map(|(k, w)| (world.walls[k].normal_force() / w - s).abs() / s)
             .fold(0.0, f64::max);
-        let p = &world.particles;
-        let (mut sum, mut n) = (0.0, 0usize);
-        for i in 0..p.len() {
-            if p.contacts[i] >= 2 {
-                sum += p.vel[i].norm();
-                n += 1;
-            }
-        }
-        (err, world.unbalanced_force_ratio(), sum / n.max(1) as f64)
+        (
+            err,
+            world.unbalanced_force_ratio(),
+            super::consolidation::mean_contact_speed(world),
+        )
     }
 
     /// Start shearing from the present state: H0, A0, the platen speed and its ramp, the
@@ -563,10 +559,31 @@ impl Biaxial {
     /// the specimen's bounding box, or the config's polygon.
     fn mask_polygon(
         &self,
-        world: &World,
         shape: &MaskShape,
+        outline: &[crate::Vec2],
+        bounds: [f64; 4],
+        grain: f64,
         per_side: usize,
     ) -> Option<Vec<crate::Vec2>> {
+        if self.membrane.is_some() && shape.name() == "whole" {
+            if let MaskShape::Preset { .. } = shape {
+                return Some(inset_outline(outline, grain, 4 * per_side.max(1)));
+            }
+        }
+        shape_polygon(shape, bounds, grain, per_side)
+    }
+
+    /// Attach `shape` through `attach` (its polygon and the specimen's outline), with
+    /// `vertices_per_side` vertices a side, halved down to one while `retry` accepts the
+    /// error (two vertices on one particle make a mask cross itself on a small specimen).
+    /// The outer error: the shape names no preset.
+    fn attach_halving(
+        &self,
+        world: &World,
+        shape: &MaskShape,
+        retry: impl Fn(&MaskError) -> bool,
+        attach: impl Fn(&[crate::Vec2], &[crate::Vec2]) -> Result<Mask, MaskError>,
+    ) -> Result<Result<Mask, MaskError>, SimError> {
         let (outline, bounds) = self.outline(world);
         let grain = 2.0
             * world
@@ -574,48 +591,41 @@ impl Biaxial {
                 .iter()
                 .map(|s| s.bounding_radius())
                 .fold(0.0, f64::max);
-        if self.membrane.is_some() && shape.name() == "whole" {
-            if let MaskShape::Preset { .. } = shape {
-                return Some(inset_outline(&outline, grain, 4 * per_side.max(1)));
+        let mut per_side = self.params.masks.vertices_per_side.max(1);
+        loop {
+            let poly = self
+                .mask_polygon(shape, &outline, bounds, grain, per_side)
+                .ok_or_else(|| SimError::Mask {
+                    step: world.step_index,
+                    why: format!("mask \"{}\": no such preset", shape.name()),
+                })?;
+            match attach(&poly, &outline) {
+                Ok(m) => return Ok(Ok(m)),
+                Err(e) if per_side > 1 && retry(&e) => per_side /= 2,
+                Err(e) => return Ok(Err(e)),
             }
         }
-        shape_polygon(shape, bounds, grain, per_side)
     }
 
     /// Attach the masks of `params.masks` (or only the one named `only`) to the particles. A
-    /// preset whose polygon cannot be attached with `vertices_per_side` vertices a side (two
-    /// vertices on one particle make it cross itself on a small specimen) is tried with half
-    /// as many, down to one; one that still fails is left out with a warning. A mask of the
-    /// config that fails stops the test with the reason, naming the mask.
+    /// preset whose polygon cannot be attached with `vertices_per_side` vertices a side is
+    /// tried with half as many, down to one (not when it holds too few particles); one that
+    /// still fails is left out with a warning. A mask of the config that fails stops the test
+    /// with the reason, naming the mask.
     fn set_up_masks(&mut self, world: &World, only: Option<&str>) -> Result<Vec<Mask>, SimError> {
         let mp = self.params.masks.clone();
-        let (outline, _) = self.outline(world);
         let mut out = Vec::new();
         for shape in &mp.shapes {
             if only.is_some_and(|n| n != shape.name()) {
                 continue;
             }
             let preset = matches!(shape, MaskShape::Preset { .. });
-            let mut per_side = mp.vertices_per_side.max(1);
-            let attached = loop {
-                let poly =
-                    self.mask_polygon(world, shape, per_side)
-                        .ok_or_else(|| SimError::Mask {
-                            step: world.step_index,
-                            why: format!("mask \"{}\": no such preset", shape.name()),
-                        })?;
-                match Mask::attach(shape.name(), &poly, world, &outline, mp.min_particles) {
-                    Ok(m) => break Ok(m),
-                    Err(e)
-                        if preset
-                            && per_side > 1
-                            && !matches!(e, MaskError::TooFewParticles { .. }) =>
-                    {
-                        per_side /= 2;
-                    }
-                    Err(e) => break Err(e),
-                }
-            };
+            let attached = self.attach_halving(
+                world,
+                shape,
+                |e| preset && !matches!(e, MaskError::TooFewParticles { .. }),
+                |poly, outline| Mask::attach(shape.name(), poly, world, outline, mp.min_particles),
+            )?;
             match attached {
                 Ok(m) => out.push(m),
                 Err(e) if preset => self.mask_notes.push(format!(
@@ -660,19 +670,14 @@ impl Biaxial {
                 .find(|s| s.name() == "whole")
                 .cloned();
             if let (Some(k), Some(shape)) = (k, shape) {
-                let mp = self.params.masks.clone();
-                let (outline, _) = self.outline(world);
-                let mut per_side = mp.vertices_per_side.max(1);
-                let redone = loop {
-                    let poly = self
-                        .mask_polygon(world, &shape, per_side)
-                        .expect("a preset set up before");
-                    match self.masks[k].redefine(&poly, world, &outline, mp.min_particles) {
-                        Ok(m) => break Ok(m),
-                        Err(_) if per_side > 1 => per_side /= 2,
-                        Err(e) => break Err(e),
-                    }
-                };
+                let min = self.params.masks.min_particles;
+                let old = &self.masks[k];
+                let redone = self.attach_halving(
+                    world,
+                    &shape,
+                    |_| true,
+                    |poly, outline| old.redefine(poly, world, outline, min),
+                )?;
                 match redone {
                     Ok(m) => self.masks[k] = m,
                     // keep measuring the old one
@@ -683,15 +688,7 @@ impl Biaxial {
                 }
             }
         }
-        let extra: Vec<(u32, crate::Vec2, crate::Vec2)> = match &self.membrane {
-            Some(m) => m
-                .point_loads(world)
-                .into_iter()
-                .map(|(i, f, x)| (i, x, f))
-                .collect(),
-            None => Vec::new(),
-        };
-        let loads = point_loads(world, &extra);
+        let loads = self.point_loads(world);
         let pitch = self.params.masks.pitch;
         let measures = self
             .masks
@@ -704,6 +701,17 @@ impl Biaxial {
             measures,
         });
         Ok(())
+    }
+
+    /// Every force on every particle with its point of application (see
+    /// [`point_loads`]), the membrane's loads included: what the masks' and the particles'
+    /// stresses are summed from.
+    pub fn point_loads(&self, world: &World) -> Vec<(usize, crate::Vec2, crate::Vec2)> {
+        let extra = match &self.membrane {
+            Some(m) => m.point_loads(world),
+            None => Vec::new(),
+        };
+        point_loads(world, &extra)
     }
 
     /// Fraction of the full platen speed now: the smoothstep s(x) = x²(3 − 2x) of

@@ -105,19 +105,24 @@ pub struct Equilibrium {
     pub void_ratio: f64,
 }
 
+/// The mean speed of the particles with at least two contacts (m/s): rattlers (no contacts)
+/// carry no force and keep their speed, so they are left out.
+pub fn mean_contact_speed(world: &World) -> f64 {
+    let p = &world.particles;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for i in 0..p.len() {
+        if p.contacts[i] >= 2 {
+            sum += p.vel[i].norm();
+            n += 1;
+        }
+    }
+    sum / n.max(1) as f64
+}
+
 impl Equilibrium {
     /// Measure.
     pub fn of(world: &World, pressure: f64, solid: f64) -> Equilibrium {
         let ws = WallStresses::of(world);
-        // rattlers (no contacts) carry no force and keep their speed: leave them out
-        let p = &world.particles;
-        let (mut sum, mut n) = (0.0, 0usize);
-        for i in 0..p.len() {
-            if p.contacts[i] >= 2 {
-                sum += p.vel[i].norm();
-                n += 1;
-            }
-        }
         Equilibrium {
             stress_error: ws
                 .wall
@@ -125,7 +130,7 @@ impl Equilibrium {
                 .map(|s| (s - pressure).abs() / pressure)
                 .fold(0.0, f64::max),
             unbalanced_ratio: world.unbalanced_force_ratio(),
-            mean_speed: sum / n.max(1) as f64,
+            mean_speed: mean_contact_speed(world),
             void_ratio: void_ratio(world, solid),
         }
     }
