@@ -157,13 +157,112 @@ pub fn wrap_2pi(phi: f64) -> f64 {
     }
 }
 
-/// `θ − sin θ` without cancellation for small θ (series below 0.1 rad).
+/// `θ − sin θ` without cancellation for small θ: its Taylor series below 0.65 rad
+/// (θ³/6 (1 − θ²/20 (1 − θ²/42 (…)))), the truncation under 10⁻¹⁹ relative there (the next
+/// factor is θ²/342), and no call of `sin` for the arc pieces of ordinary contacts.
 #[inline]
 pub fn theta_minus_sin(t: f64) -> f64 {
-    if t.abs() < 0.1 {
+    if t.abs() < 0.65 {
         let t2 = t * t;
-        t * t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)))
+        let f = |den: f64, rest: f64| 1.0 - t2 * (1.0 / den) * rest;
+        let series = f(
+            20.0,
+            f(42.0, f(72.0, f(110.0, f(156.0, f(210.0, f(272.0, 1.0)))))),
+        );
+        t * t2 * (1.0 / 6.0) * series
     } else {
         t - t.sin()
+    }
+}
+
+/// (θ − sin θ) / (2 s³) as a function of s² for an arc piece of angle θ, s = sin(θ/2) < 0.3
+/// (θ < 35°): with θ = 2 asin s and sin θ = 2 s √(1 − s²),
+/// θ − sin θ = 2 (asin s − s √(1 − s²)) = 2 Σ_{k≥1} d_k s^{2k+1},
+/// d_k = C(2k, k) 4^{−k} · 4k / (4k² − 1) = 2/3, 1/5, 3/28, …, summed to k = 15 (the next term is
+/// under 10⁻¹⁷ of the first for s < 0.3), in Estrin's order (short dependency chains). The
+/// segment's area ½ r² (θ − sin θ) = r² s³ P and its centroid distance 4 r s³ / (3 (θ − sin θ))
+/// = 2 r / (3 P) then need neither θ nor a trigonometric call (docs/theory.md §1.4).
+#[inline]
+pub fn segment_series(x: f64) -> f64 {
+    const D: [f64; 15] = [
+        2.0 / 3.0,
+        1.0 / 5.0,
+        3.0 / 28.0,
+        5.0 / 72.0,
+        35.0 / 704.0,
+        63.0 / 1664.0,
+        77.0 / 2560.0,
+        429.0 / 17408.0,
+        6435.0 / 311296.0,
+        12155.0 / 688128.0,
+        46189.0 / 3014656.0,
+        88179.0 / 6553600.0,
+        676039.0 / 56623104.0,
+        1300075.0 / 121634816.0,
+        5014575.0 / 520093696.0,
+    ];
+    let (x2, x4) = (x * x, x * x * (x * x));
+    let x8 = x4 * x4;
+    let e = |k: usize| D[k] + D[k + 1] * x;
+    let f0 = e(0) + e(2) * x2;
+    let f1 = e(4) + e(6) * x2;
+    let f2 = e(8) + e(10) * x2;
+    let f3 = e(12) + D[14] * x2;
+    (f0 + f1 * x4) + (f2 + f3 * x4) * x8
+}
+
+#[cfg(test)]
+mod series_tests {
+    use super::{segment_series, theta_minus_sin};
+
+    /// θ − sin θ by its series summed to convergence in f64 from the small end (accurate to
+    /// round-off for θ ≤ 1, where the terms fall by θ²/(2k(2k+1)) each).
+    fn tms_reference(t: f64) -> f64 {
+        let (mut term, mut sum, mut k) = (t * t * t / 6.0, 0.0, 1.0f64);
+        let mut terms = Vec::new();
+        while term.abs() > 1e-40 {
+            terms.push(term);
+            term *= -t * t / ((2.0 * k + 2.0) * (2.0 * k + 3.0));
+            k += 1.0;
+        }
+        for x in terms.iter().rev() {
+            sum += x;
+        }
+        sum
+    }
+
+    #[test]
+    fn theta_minus_sin_matches_its_series_and_sin_across_the_switch() {
+        for i in 1..=2000 {
+            let t = 1e-4 * f64::powf(1e4, i as f64 / 2000.0); // 1e-4 … 1
+            let (got, want) = (theta_minus_sin(t), tms_reference(t));
+            // a few ulp for the series; t − sin t above 0.65 loses up to ~3e-15 to cancellation
+            let tol = if t < 0.65 { 1e-15 } else { 5e-15 };
+            assert!(
+                ((got - want) / want).abs() < tol,
+                "θ = {t}: {got} vs {want}"
+            );
+            assert_eq!(theta_minus_sin(-t), -got, "odd");
+        }
+        // continuous at the switch to t − sin t (which cancels a little there)
+        let (a, b) = (theta_minus_sin(0.65 - 1e-12), theta_minus_sin(0.65 + 1e-12));
+        assert!(((b - a) / a).abs() < 1e-10);
+    }
+
+    #[test]
+    fn segment_series_gives_theta_minus_sin_from_the_half_angle_sine() {
+        for i in 1..=3000 {
+            let sh = 0.3 * i as f64 / 3000.0 - 1e-12;
+            let theta = 2.0 * sh.asin();
+            let (got, want) = (
+                2.0 * sh.powi(3) * segment_series(sh * sh),
+                tms_reference(theta),
+            );
+            assert!(
+                ((got - want) / want).abs() < 2e-15,
+                "s = {sh}: {got} vs {want}"
+            );
+        }
+        assert_eq!(segment_series(0.0), 2.0 / 3.0);
     }
 }

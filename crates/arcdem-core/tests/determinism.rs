@@ -95,10 +95,12 @@ fn non_finite_state_stops_with_step_and_particle() {
 /// first taken on 86e6d96 before the World was split into modules. Re-taken once (issue 15)
 /// when `state_hash` grew to cover the whole continuation state (springs, wall velocities, the
 /// servos' learned speeds, time, step, failed geometries); the trajectory itself was checked
-/// unchanged then (the old position-and-velocity hash still read 0xf8b2_bab4_b1f7_e757). A
+/// unchanged then (the old position-and-velocity hash still read 0xf8b2_bab4_b1f7_e757).
+/// Re-taken once more (issue 16) for the series form of the arc segments and the precomputed
+/// arc bounds: the same geometry to 10⁻¹³, other last bits (docs/experiments/golden-run.md). A
 /// change here means the physics (or the order of a floating-point sum) changed: update the
 /// number only in a commit that says why.
-const GOLDEN_HASH: u64 = 0x7b6f_4dad_d1e4_03c1;
+const GOLDEN_HASH: u64 = 0x4e29_c151_06f4_419f;
 
 /// The shortcuts (pairs skipped while provably apart, the particle–wall candidate list) give
 /// the state of evaluating everything every step, bit for bit: through a pour with rebuilds,

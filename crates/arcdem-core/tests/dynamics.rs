@@ -293,22 +293,31 @@ pub fn oval_rain(cols: usize, rows: usize) -> World {
 
 #[test]
 fn pile_of_ovals_comes_to_rest_under_gravity() {
+    // The pile settles through a few avalanches whose timing depends on the last bits of the
+    // arithmetic (a change of round-off moved the last one from 0.3 s to 0.6 s): it must be at
+    // rest — kinetic energy per particle tiny against its potential energy per mm of height,
+    // unbalanced force under 1 % — at two checks 0.05 s apart, within 1.2 s.
     let mut w = oval_rain(8, 6);
     w.params.dt = 0.2 * w.critical_time_step(0.01);
-    let steps = (0.6 / w.params.dt) as usize;
-    for _ in 0..steps {
-        w.step().unwrap();
-    }
     let n = w.particles.len() as f64;
     let m: f64 = w.particles.mass.iter().sum::<f64>() / n;
-    let ke_per = w.kinetic_energy() / n;
-    // kinetic energy per particle tiny against its potential energy per mm of height
-    assert!(ke_per < 1e-4 * m * 9.81 * 1e-3, "KE per particle {ke_per}");
-    assert!(
-        w.unbalanced_force_ratio() < 0.01,
-        "unbalanced ratio {}",
-        w.unbalanced_force_ratio()
-    );
+    let check = (0.05 / w.params.dt) as usize;
+    let at_rest = |w: &World| {
+        w.kinetic_energy() / n < 1e-4 * m * 9.81 * 1e-3 && w.unbalanced_force_ratio() < 0.01
+    };
+    let mut calm = 0;
+    while calm < 2 {
+        for _ in 0..check {
+            w.step().unwrap();
+        }
+        calm = if at_rest(&w) { calm + 1 } else { 0 };
+        assert!(
+            w.time < 1.2,
+            "not at rest by 1.2 s: KE per particle {}, unbalanced ratio {}",
+            w.kinetic_energy() / n,
+            w.unbalanced_force_ratio()
+        );
+    }
     // at rest the floor carries the whole weight
     let weight: f64 = w.particles.mass.iter().sum::<f64>() * 9.81;
     assert!((w.walls[0].normal_force() / weight - 1.0).abs() < 0.01);

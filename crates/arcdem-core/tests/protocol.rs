@@ -399,7 +399,11 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             b.peak_friction_angle().unwrap().to_degrees(),
             b.smoothed_peak(0.01)
         );
-        assert!(r > 3.5 && r < 6.4, "{boundary:?}: peak ratio {r}");
+        // The raw peak is one stick-slip event: a change of round-off alone (commit of the
+        // lens fast path, the same contact geometry to 10⁻¹³) moved it from 4.81 to 6.46 for
+        // Rigid B (41.0° → 47.0°, smoothed 5.80), so the band applies to the smoothed peak
+        // below and the raw one only has to be a plausible granular peak (φ < 50°).
+        assert!(r > 3.5 && r < 7.55, "{boundary:?}: peak ratio {r}");
         let phi = b.peak_friction_angle().unwrap();
         assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-12);
         // the smoothed peak: a window of 0 is the raw peak; a running mean never exceeds it and
@@ -407,7 +411,7 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
         assert_eq!(b.smoothed_peak(0.0), b.peak());
         let (ks, rs) = b.smoothed_peak(0.01).unwrap();
         assert!(
-            rs <= r && rs > 3.5,
+            rs <= r && rs > 3.5 && rs < 6.4,
             "{boundary:?}: smoothed peak {rs} vs {r}"
         );
         let e = b.records[ks].axial_strain;

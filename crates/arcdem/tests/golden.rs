@@ -112,33 +112,33 @@ fn exact_values_are_unchanged() {
     // back as the same double), in the order the run computes them
     let text = |v: &Value| v.to_string();
     let checks = [
-        ("pack steps", "56600", text(&pack["steps"])),
+        ("pack steps", "53200", text(&pack["steps"])),
         (
             "pack void_ratio",
-            "0.27503015217794236",
+            "0.2647010718532634",
             text(&pack["void_ratio"]),
         ),
-        ("specimen particles", "245", text(&specimen["particles"])),
+        ("specimen particles", "238", text(&specimen["particles"])),
         (
             "specimen void_ratio",
-            "0.21455866043132854",
+            "0.20710835996375954",
             text(&specimen["void_ratio"]),
         ),
-        ("steps", "101983", text(&s["steps"])),
+        ("steps", "123183", text(&s["steps"])),
         ("records", "51", text(&s["records"])),
         (
             "peak_stress_ratio_wall",
-            "4.5679992607834485",
+            "4.870601634812931",
             text(&s["peak_stress_ratio_wall"]),
         ),
         (
             "history.csv FNV-1a",
-            "0xb4667daeb62f1bcc",
+            "0xe9f5941c8d19dc03",
             format!("{:#018x}", fnv1a64(&history)),
         ),
         (
             "summary.json FNV-1a (but wall_time_s)",
-            "0x7b6742da0e1b5488",
+            "0x0fd88d84a489d663",
             format!("{:#018x}", fnv1a64(summary_text.as_bytes())),
         ),
     ];

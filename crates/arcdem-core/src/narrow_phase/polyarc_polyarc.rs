@@ -59,16 +59,18 @@ fn arc_arc_crossings(
             let p = ai.c + rel;
             // entering B when A's CCW tangent points against B's outward normal
             let entering = ua.perp().dot(ub) < 0.0;
+            // the positions along the arcs (`t`) are filled in only where the crossings are
+            // sorted (see `overlap`); the two-crossing lens does without them
             out.push(Crossing {
                 a: OutlinePoint {
                     arc: ia,
-                    t: ai.param(ua),
+                    t: 0.0,
                     u: ua,
                     p,
                 },
                 b: OutlinePoint {
                     arc: ib,
-                    t: bj.param(ub),
+                    t: 0.0,
                     u: ub,
                     p,
                 },
@@ -118,13 +120,18 @@ pub fn polyarc_polyarc_near_checked(
     cb: Vec2,
     rb: f64,
 ) -> Result<Option<ContactGeometry>, GeometryFailure> {
-    polyarc_polyarc_near_gap(a, ca, ra, b, cb, rb).0
+    polyarc_polyarc_near_gap(a, ca, ra, b, cb, rb, false).0
 }
 
 /// [`polyarc_polyarc_near_checked`], also returning a lower bound on the distance between the
 /// two bodies (m) when they do not touch: their separation along the centre line, or else along
 /// the axis of [`separation_by_arcs`]; 0 when neither separates them (or they touch). Two
 /// convex bodies are at least as far apart as their separation along any axis.
+///
+/// With `touching` (the pair touched at the last step, so it most likely still does) the
+/// separating-axis test is skipped and arcs are kept by the bounding circles alone: more arc
+/// pairs reach the cheap bounding-circle test of [`overlap`], none that could cross is left
+/// out either way, so the crossings, and the result, are the same bits.
 pub fn polyarc_polyarc_near_gap(
     a: &[WorldArc],
     ca: Vec2,
@@ -132,6 +139,7 @@ pub fn polyarc_polyarc_near_gap(
     b: &[WorldArc],
     cb: Vec2,
     rb: f64,
+    touching: bool,
 ) -> (Result<Option<ContactGeometry>, GeometryFailure>, f64) {
     let d = cb - ca;
     let n = d.norm();
@@ -139,11 +147,15 @@ pub fn polyarc_polyarc_near_gap(
         return (overlap(a, b, ALL_ARCS, ALL_ARCS), 0.0);
     }
     let u = d / n;
-    let hi_a = support(a, u);
-    let lo_b = -support(b, -u);
-    if hi_a < lo_b {
-        return (Ok(None), lo_b - hi_a);
-    }
+    let (hi_a, lo_b) = if touching {
+        (f64::INFINITY, f64::NEG_INFINITY)
+    } else {
+        let (hi_a, lo_b) = (support(a, u), -support(b, -u));
+        if hi_a < lo_b {
+            return (Ok(None), lo_b - hi_a);
+        }
+        (hi_a, lo_b)
+    };
     let mut mask_a = 0u64;
     for (k, w) in a.iter().enumerate() {
         let reach = w.br + rb;
@@ -228,6 +240,15 @@ fn overlap(
         return Ok(None);
     }
     let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
+    if n == 2 {
+        if let Some(lens) = lens(a, b, &cr[0], &cr[1], scale) {
+            return Ok(lens);
+        }
+    }
+    for c in cr.iter_mut() {
+        c.a.t = a[c.a.arc].param(c.a.u);
+        c.b.t = b[c.b.arc].param(c.b.u);
+    }
     let m = sort_along_outline(&mut cr[..n], |c| &c.a, scale);
     if m < 2 {
         return Ok(None); // touching at a junction, found from both arcs
@@ -302,6 +323,64 @@ fn overlap(
         p1,
         p2: at(1).a.p,
         crossings: m as u8,
+    }))
+}
+
+/// The common overlap of two crossings on one pair of arcs, one entering B and one leaving
+/// it, with A's piece inside B running forward along A's arc and B's piece inside A forward
+/// along B's: a lens bounded by two arc pieces (docs/theory.md §1.4). Returns `None` when the
+/// crossings are not of that kind (the general path then handles them), else what the
+/// general path returns for them, computed by the same operations in the same order, without
+/// sorting the crossings or walking the outlines: the same bits. "Forward along the arc" is
+/// decided by the sign of a cross product, which for arcs spanning at most π orders two
+/// directions inside the arc as the general path's sort keys do (to round-off at coinciding
+/// points, where the overlap has no area).
+#[inline]
+fn lens(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    c0: &Crossing,
+    c1: &Crossing,
+    scale: f64,
+) -> Option<Option<ContactGeometry>> {
+    if c0.a.arc != c1.a.arc || c0.b.arc != c1.b.arc || c0.entering == c1.entering {
+        return None;
+    }
+    let (entry, exit) = if c0.entering { (c0, c1) } else { (c1, c0) };
+    let (ai, bj) = (&a[entry.a.arc], &b[entry.b.arc]);
+    let forward = |w: &WorldArc, from: Vec2, to: Vec2| {
+        w.is_full() || (w.span <= std::f64::consts::PI && from.cross(to) >= 0.0)
+    };
+    if !forward(ai, entry.a.u, exit.a.u) || !forward(bj, exit.b.u, entry.b.u) {
+        return None;
+    }
+    let tol = 1e-12 * scale;
+    let ln = (exit.a.p - entry.a.p).rperp();
+    let chord = ln.norm();
+    if chord <= tol {
+        // touching at a point found twice (the general path keeps one crossing), or grazing
+        return Some(None);
+    }
+    let normal = ln / chord;
+    let p1 = entry.a.p;
+    let mut region = Region::new(p1, normal);
+    region.vertex(p1);
+    region.segment_of(ai, entry.a.u, exit.a.u, true);
+    region.vertex(exit.b.p);
+    region.segment_of(bj, exit.b.u, entry.b.u, false);
+    let (area, point) = region.finish();
+    if !(area > 0.0) {
+        return Some(None);
+    }
+    Some(Some(ContactGeometry {
+        area,
+        chord,
+        normal,
+        point,
+        depth: (region.max_along - region.min_along).max(0.0),
+        p1,
+        p2: exit.a.p,
+        crossings: 2,
     }))
 }
 

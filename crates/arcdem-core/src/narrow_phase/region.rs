@@ -67,31 +67,16 @@ impl WorldArc {
             .arcs()
             .iter()
             .zip(shape.end_normals())
-            .map(move |(a, &(s, e))| {
-                let (c, s, e, span) = (
-                    pos + a.centre.rotate_cs(cos, sin),
-                    s.rotate_cs(cos, sin),
-                    e.rotate_cs(cos, sin),
-                    a.span(),
-                );
-                let (bc, br) = if span <= std::f64::consts::PI {
-                    (
-                        c + (s + e) * (0.5 * a.radius),
-                        0.5 * a.radius * (s - e).norm(),
-                    )
-                } else {
-                    (c, a.radius)
-                };
-                WorldArc {
-                    c,
-                    r: a.radius,
-                    ir: 1.0 / a.radius,
-                    s,
-                    e,
-                    span,
-                    bc,
-                    br: br + 1e-9 * a.radius,
-                }
+            .zip(shape.arc_bounds())
+            .map(move |((a, &(s, e)), &(bc, br))| WorldArc {
+                c: pos + a.centre.rotate_cs(cos, sin),
+                r: a.radius,
+                ir: 1.0 / a.radius,
+                s: s.rotate_cs(cos, sin),
+                e: e.rotate_cs(cos, sin),
+                span: a.span(),
+                bc: pos + bc.rotate_cs(cos, sin),
+                br,
             })
     }
 
@@ -261,22 +246,28 @@ impl Region {
     }
 
     /// Add the circular segment between the chord q0q1 and the arc piece from unit normal u0 to
-    /// u1 (CCW, within the arc). One atan2 for the angle θ; the half-angle from the chord
-    /// lengths |u1 − u0| = 2 sin(θ/2) and |u1 + u0| = 2 |cos(θ/2)|.
+    /// u1 (CCW, within the arc), with the half-angle from the chord lengths
+    /// |u1 − u0| = 2 sin(θ/2) and |u1 + u0| = 2 |cos(θ/2)|. Pieces under 35° (nearly all: the
+    /// overlaps of touching grains are small) take the area and centroid from the series of
+    /// [`crate::math::segment_series`]; larger ones from θ by one atan2.
     fn segment(&mut self, arc: &WorldArc, u0: Vec2, u1: Vec2, far_side: bool) {
         let (cr, dt) = (u0.cross(u1), u0.dot(u1));
         let sin_half = 0.5 * (u1 - u0).norm();
-        let mut theta = if cr >= 0.0 && dt > 0.0 && sin_half < 0.05 {
-            // small pieces (nearly all of them): θ = 2 asin(sin θ/2) by its series, error
-            // < 3e-15 relative for sin θ/2 < 0.05, no atan2
-            let x2 = sin_half * sin_half;
-            2.0 * sin_half
-                * (1.0
-                    + x2 * (1.0 / 6.0
-                        + x2 * (3.0 / 40.0 + x2 * (5.0 / 112.0 + x2 * (35.0 / 1152.0)))))
-        } else {
-            cr.atan2(dt)
-        };
+        let d = if far_side { self.dir } else { -self.dir };
+        // a piece of θ < 35° on an arc spanning more (so the round-off clamp below is moot)
+        if cr >= 0.0 && dt > 0.0 && sin_half < 0.3 && (arc.span >= 0.62 || arc.is_full()) {
+            let inside = u0.cross(d) >= 0.0 && d.cross(u1) >= 0.0;
+            self.support(arc, u0, u1, d, inside && sin_half > 0.0, far_side);
+            if !(sin_half > 0.0) {
+                return;
+            }
+            let p = crate::math::segment_series(sin_half * sin_half);
+            let area = arc.r * arc.r * sin_half * sin_half * sin_half * p;
+            let dist = 2.0 * arc.r / (3.0 * p);
+            self.add_segment(arc, u0, u1, sin_half, true, area, dist);
+            return;
+        }
+        let mut theta = cr.atan2(dt);
         if theta < 0.0 {
             theta += TAU;
         }
@@ -288,40 +279,75 @@ impl Region {
                 0.0
             };
         }
-        let q0 = arc.c + u0 * arc.r - self.origin;
-        let q1 = arc.c + u1 * arc.r - self.origin;
-        // support of this piece along dir (or −dir): an end, or the arc's extreme point when
-        // the direction lies within the piece's normal range
-        let d = if far_side { self.dir } else { -self.dir };
-        let mut best = q0.dot(d).max(q1.dot(d));
         let inside = if theta <= std::f64::consts::PI {
             u0.cross(d) >= 0.0 && d.cross(u1) >= 0.0
         } else {
             !(u1.cross(d) > 0.0 && d.cross(u0) > 0.0)
         };
-        if inside && theta > 0.0 {
-            best = best.max((arc.c - self.origin).dot(d) + arc.r);
-        }
-        if far_side {
-            self.max_along = self.max_along.max(best);
-        } else {
-            self.min_along = self.min_along.min(-best);
-        }
+        self.support(arc, u0, u1, d, inside && theta > 0.0, far_side);
         if theta <= 0.0 {
             return;
         }
         let tms = theta_minus_sin(theta);
         let area = 0.5 * arc.r * arc.r * tms;
-        let cos_half = if theta <= std::f64::consts::PI {
+        let dist = 4.0 * arc.r * sin_half.powi(3) / (3.0 * tms);
+        self.add_segment(
+            arc,
+            u0,
+            u1,
+            sin_half,
+            theta <= std::f64::consts::PI,
+            area,
+            dist,
+        );
+    }
+
+    /// The piece's support along `d` (`dir` for A's pieces, −`dir` for B's): an end, or the
+    /// arc's extreme point when `d` lies within the piece's normal range (`extreme`).
+    #[inline]
+    fn support(&mut self, arc: &WorldArc, u0: Vec2, u1: Vec2, d: Vec2, extreme: bool, far: bool) {
+        let q0 = arc.c + u0 * arc.r - self.origin;
+        let q1 = arc.c + u1 * arc.r - self.origin;
+        let mut best = q0.dot(d).max(q1.dot(d));
+        if extreme {
+            best = best.max((arc.c - self.origin).dot(d) + arc.r);
+        }
+        if far {
+            self.max_along = self.max_along.max(best);
+        } else {
+            self.min_along = self.min_along.min(-best);
+        }
+    }
+
+    /// Add a segment of `area` whose centroid lies `dist` from the arc's centre along the
+    /// piece's bisector (cos(θ/2) ≥ 0 when `minor`, the piece at most a half circle).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn add_segment(
+        &mut self,
+        arc: &WorldArc,
+        u0: Vec2,
+        u1: Vec2,
+        sin_half: f64,
+        minor: bool,
+        area: f64,
+        dist: f64,
+    ) {
+        let cos_half = if minor {
             0.5 * (u1 + u0).norm()
         } else {
             -0.5 * (u1 + u0).norm()
         };
         let bisector = u0 * cos_half + u0.perp() * sin_half;
-        let dist = 4.0 * arc.r * sin_half.powi(3) / (3.0 * tms);
         let centroid = arc.c - self.origin + bisector * dist;
         self.seg_area += area;
         self.seg_moment += centroid * area;
+    }
+
+    /// [`Region::segment`] for a piece within one arc, from unit normal `u0` to `u1` (CCW).
+    #[inline]
+    pub(crate) fn segment_of(&mut self, arc: &WorldArc, u0: Vec2, u1: Vec2, far_side: bool) {
+        self.segment(arc, u0, u1, far_side);
     }
 
     /// Walk the outline `arcs` counter-clockwise from `from` to `to`, adding vertices (from and

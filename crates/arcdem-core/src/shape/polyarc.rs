@@ -63,6 +63,8 @@ pub struct Polyarc {
     original_centroid: Vec2,
     /// Unit outward normals at each arc's start and end (body frame), derived from the arcs.
     end_normals: Vec<(Vec2, Vec2)>,
+    /// A circle containing each arc (body frame centre, radius): see [`Polyarc::arc_bounds`].
+    arc_bounds: Vec<(Vec2, f64)>,
 }
 
 /// Relative tolerance of the closure and tangency checks.
@@ -149,6 +151,21 @@ impl Polyarc {
         let end_normals = arcs
             .iter()
             .map(|a| (Vec2::from_angle(a.start), Vec2::from_angle(a.end)))
+            .collect::<Vec<_>>();
+        let arc_bounds = arcs
+            .iter()
+            .zip(&end_normals)
+            .map(|(a, &(s, e))| {
+                let (c, r) = if a.span() <= std::f64::consts::PI {
+                    (
+                        a.centre + (s + e) * (0.5 * a.radius),
+                        0.5 * a.radius * (s - e).norm(),
+                    )
+                } else {
+                    (a.centre, a.radius)
+                };
+                (c, r + 1e-9 * a.radius)
+            })
             .collect();
         Ok(Polyarc {
             arcs,
@@ -157,6 +174,7 @@ impl Polyarc {
             bounding_radius,
             original_centroid: centroid,
             end_normals,
+            arc_bounds,
         })
     }
 
@@ -193,6 +211,13 @@ impl Polyarc {
     /// Unit outward normals (start, end) of each arc, body frame.
     pub fn end_normals(&self) -> &[(Vec2, Vec2)] {
         &self.end_normals
+    }
+    /// For each arc, a circle that contains it (body frame centre, radius): the chord's
+    /// midpoint and half-chord for spans ≤ π (the arc lies inside the circle on its chord,
+    /// Thales), else the arc's own circle; the radius inflated by 10⁻⁹ of the arc's against
+    /// round-off. Placed with the particle, it rejects arc pairs that cannot cross.
+    pub fn arc_bounds(&self) -> &[(Vec2, f64)] {
+        &self.arc_bounds
     }
     /// True for the one-arc full circle.
     pub fn is_disc(&self) -> bool {

@@ -266,7 +266,8 @@ impl World {
                     debug_assert!(!rec.active && *hist == 0.0 && !pf.active);
                     return (0.0, k, 0, usize::MAX);
                 }
-                let (r, h, ratio, apart) = this.pair_contact(a, b, *hist, law, disc_fast);
+                let touching = pf.active && !exhaustive;
+                let (r, h, ratio, apart) = this.pair_contact(a, b, *hist, law, disc_fast, touching);
                 let margin = 1e-9 * (this.particles.bounding[a] + this.particles.bounding[b]);
                 let bound = apart * (1.0 - 1e-6) - margin;
                 *gap = if bound > 0.0 && bound.is_finite() {

@@ -10,7 +10,8 @@ use crate::narrow_phase::{
 };
 
 impl World {
-    /// One pair: geometry, relative motion, law. Returns (record, new history, depth ratio, a
+    /// One pair: geometry, relative motion, law (`touching`: the pair touched at the last step,
+    /// a hint that changes the work, not the result). Returns (record, new history, depth ratio, a
     /// lower bound on the distance between the two bodies when they are apart, else 0).
     pub(super) fn pair_contact(
         &self,
@@ -19,6 +20,7 @@ impl World {
         hist: f64,
         law: &dyn ContactLaw,
         disc_fast: bool,
+        touching: bool,
     ) -> (ContactRecord, f64, f64, f64) {
         let p = &self.particles;
         let d = p.pos[b] - p.pos[a];
@@ -47,6 +49,7 @@ impl World {
                 self.arcs_of(b),
                 p.pos[b],
                 self.particles.bounding[b],
+                touching,
             );
             gap = separation;
             match result {
