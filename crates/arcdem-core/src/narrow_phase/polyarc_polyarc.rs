@@ -129,9 +129,10 @@ pub fn polyarc_polyarc_near_checked(
 /// convex bodies are at least as far apart as their separation along any axis.
 ///
 /// With `touching` (the pair touched at the last step, so it most likely still does) the
-/// separating-axis test is skipped and arcs are kept by the bounding circles alone: more arc
-/// pairs reach the cheap bounding-circle test of [`overlap`], none that could cross is left
-/// out either way, so the crossings, and the result, are the same bits.
+/// separating-axis test is skipped and the arcs are kept against bounds of the supports taken
+/// from the arcs' bounding circles: a few more arc pairs reach the cheap bounding-circle test
+/// of [`overlap`], none that could cross is left out either way, so the crossings, and the
+/// result, are the same bits.
 pub fn polyarc_polyarc_near_gap(
     a: &[WorldArc],
     ca: Vec2,
@@ -148,7 +149,12 @@ pub fn polyarc_polyarc_near_gap(
     }
     let u = d / n;
     let (hi_a, lo_b) = if touching {
-        (f64::INFINITY, f64::NEG_INFINITY)
+        // bounds of the supports from the arcs' bounding circles (each arc lies in its
+        // circle): h_A ≤ max (c·u + r), l_B ≥ min (c·u − r); looser than the supports, so the
+        // masks keep every arc the exact values would, and a few more
+        let hi = a.iter().map(|w| w.bc.dot(u) + w.br).fold(f64::NEG_INFINITY, f64::max);
+        let lo = b.iter().map(|w| w.bc.dot(u) - w.br).fold(f64::INFINITY, f64::min);
+        (hi, lo)
     } else {
         let (hi_a, lo_b) = (support(a, u), -support(b, -u));
         if hi_a < lo_b {
