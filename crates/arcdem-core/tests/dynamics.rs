@@ -296,7 +296,8 @@ fn pile_of_ovals_comes_to_rest_under_gravity() {
     // The pile settles through a few avalanches whose timing depends on the last bits of the
     // arithmetic (a change of round-off moved the last one from 0.3 s to 0.6 s): it must be at
     // rest — kinetic energy per particle tiny against its potential energy per mm of height,
-    // unbalanced force under 1 % — at two checks 0.05 s apart, within 1.2 s.
+    // unbalanced force under 1 % — at five checks in a row, 0.05 s apart (0.2 s of calm, longer
+    // than the quiet spell before the last avalanche), within 1.2 s.
     let mut w = oval_rain(8, 6);
     w.params.dt = 0.2 * w.critical_time_step(0.01);
     let n = w.particles.len() as f64;
@@ -306,7 +307,7 @@ fn pile_of_ovals_comes_to_rest_under_gravity() {
         w.kinetic_energy() / n < 1e-4 * m * 9.81 * 1e-3 && w.unbalanced_force_ratio() < 0.01
     };
     let mut calm = 0;
-    while calm < 2 {
+    while calm < 5 {
         for _ in 0..check {
             w.step().unwrap();
         }

@@ -399,10 +399,11 @@ fn shearing_holds_sigma3_balances_forces_and_reads_phi() {
             b.peak_friction_angle().unwrap().to_degrees(),
             b.smoothed_peak(0.01)
         );
-        // The raw peak is one stick-slip event: a change of round-off alone (commit of the
-        // lens fast path, the same contact geometry to 10⁻¹³) moved it from 4.81 to 6.46 for
-        // Rigid B (41.0° → 47.0°, smoothed 5.80), so the band applies to the smoothed peak
-        // below and the raw one only has to be a plausible granular peak (φ < 50°).
+        // The raw peak is one stick-slip event: a change of round-off alone (issue 16's series
+        // for the arc segments and the precomputed arc bounds, the same contact geometry to
+        // 10⁻¹³) moved it from 4.81 to 6.46 for Rigid B (41.0° → 47.0°, smoothed 5.80), so the
+        // band applies to the smoothed peak below and the raw one only has to be a plausible
+        // granular peak (φ < 50°).
         assert!(r > 3.5 && r < 7.55, "{boundary:?}: peak ratio {r}");
         let phi = b.peak_friction_angle().unwrap();
         assert!((phi.sin() - (r - 1.0) / (r + 1.0)).abs() < 1e-12);

@@ -132,7 +132,9 @@ pub fn polyarc_polyarc_near_checked(
 /// separating-axis test is skipped and the arcs are kept against bounds of the supports taken
 /// from the arcs' bounding circles: a few more arc pairs reach the cheap bounding-circle test
 /// of [`overlap`], none that could cross is left out either way, so the crossings, and the
-/// result, are the same bits.
+/// result, are the same bits — but for bodies apart by round-off (about an ulp along the
+/// centre line), where the skipped test would have said "apart" and the crossings may give
+/// a contact of an area near 10⁻²⁴ r².
 pub fn polyarc_polyarc_near_gap(
     a: &[WorldArc],
     ca: Vec2,
@@ -152,8 +154,14 @@ pub fn polyarc_polyarc_near_gap(
         // bounds of the supports from the arcs' bounding circles (each arc lies in its
         // circle): h_A ≤ max (c·u + r), l_B ≥ min (c·u − r); looser than the supports, so the
         // masks keep every arc the exact values would, and a few more
-        let hi = a.iter().map(|w| w.bc.dot(u) + w.br).fold(f64::NEG_INFINITY, f64::max);
-        let lo = b.iter().map(|w| w.bc.dot(u) - w.br).fold(f64::INFINITY, f64::min);
+        let hi = a
+            .iter()
+            .map(|w| w.bc.dot(u) + w.br)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let lo = b
+            .iter()
+            .map(|w| w.bc.dot(u) - w.br)
+            .fold(f64::INFINITY, f64::min);
         (hi, lo)
     } else {
         let (hi_a, lo_b) = (support(a, u), -support(b, -u));
@@ -219,6 +227,17 @@ fn overlap(
     mask_a: u64,
     mask_b: u64,
 ) -> Result<Option<ContactGeometry>, GeometryFailure> {
+    overlap_with(a, b, mask_a, mask_b, true)
+}
+
+/// [`overlap`], with or without the two-crossing [`lens`] shortcut (the tests compare them).
+fn overlap_with(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    mask_a: u64,
+    mask_b: u64,
+    use_lens: bool,
+) -> Result<Option<ContactGeometry>, GeometryFailure> {
     use GeometryFailure::*;
     let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
     let mut complete = true;
@@ -246,7 +265,7 @@ fn overlap(
         return Ok(None);
     }
     let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
-    if n == 2 {
+    if n == 2 && use_lens {
         if let Some(lens) = lens(a, b, &cr[0], &cr[1], scale) {
             return Ok(lens);
         }
@@ -338,7 +357,7 @@ fn overlap(
 /// crossings are not of that kind (the general path then handles them), else what the
 /// general path returns for them, computed by the same operations in the same order, without
 /// sorting the crossings or walking the outlines: the same bits. "Forward along the arc" is
-/// decided by the sign of a cross product, which for arcs spanning at most π orders two
+/// decided by the sign of a cross product, which for arcs spanning less than π orders two
 /// directions inside the arc as the general path's sort keys do (to round-off at coinciding
 /// points, where the overlap has no area).
 #[inline]
@@ -354,14 +373,17 @@ fn lens(
     }
     let (entry, exit) = if c0.entering { (c0, c1) } else { (c1, c0) };
     let (ai, bj) = (&a[entry.a.arc], &b[entry.b.arc]);
+    // spans under π only: at exactly π two crossings at the arc's two ends have a cross
+    // product of round-off sign
     let forward = |w: &WorldArc, from: Vec2, to: Vec2| {
-        w.is_full() || (w.span <= std::f64::consts::PI && from.cross(to) >= 0.0)
+        w.is_full() || (w.span < std::f64::consts::PI && from.cross(to) >= 0.0)
     };
     if !forward(ai, entry.a.u, exit.a.u) || !forward(bj, exit.b.u, entry.b.u) {
         return None;
     }
     let tol = 1e-12 * scale;
-    let ln = (exit.a.p - entry.a.p).rperp();
+    // from zero, as the general path sums it (a −0.0 component becomes +0.0 there)
+    let ln = Vec2::ZERO + (exit.a.p - entry.a.p).rperp();
     let chord = ln.norm();
     if chord <= tol {
         // touching at a point found twice (the general path keeps one crossing), or grazing
@@ -448,4 +470,74 @@ pub fn disc_disc(ca: Vec2, ra: f64, cb: Vec2, rb: f64, with_area: bool) -> Optio
         g.p2 = chord_mid + normal.perp() * h;
     }
     Some(g)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::{EndArc, Oval};
+
+    /// An oval of half-axes `major` × `major`/2 placed at `pos`, and its bounding radius.
+    fn placed(major: f64, pos: Vec2, angle: f64) -> (Vec<WorldArc>, f64) {
+        let s = Oval::new(major, major / 2.0, EndArc::AreaPreserving)
+            .unwrap()
+            .polyarc()
+            .unwrap();
+        let mut out = Vec::new();
+        let (sn, cs) = angle.sin_cos();
+        WorldArc::place(&s, pos, cs, sn, &mut out);
+        (out, s.bounding_radius())
+    }
+
+    /// The lens shortcut and the touching hint give the general path's bits (`==` on f64, so a
+    /// −0.0 against +0.0 passes; the normals' zero signs are compared as bits) on random oval
+    /// pairs from deep overlaps to near touching, symmetric poses included.
+    #[test]
+    fn lens_and_touching_hint_match_the_general_path_bit_for_bit() {
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let sizes = [4e-3, 2e-3, 1e-3];
+        let (mut lenses, mut contacts) = (0, 0);
+        for k in 0..40_000 {
+            let (ma, mb) = (sizes[k % 3], sizes[(k / 3) % 3]);
+            // every 8th pose axis-aligned (vertical chords, zero components)
+            let snap = |x: f64| {
+                if k % 8 == 0 {
+                    (x * 4.0).round() * std::f64::consts::FRAC_PI_2
+                } else {
+                    x
+                }
+            };
+            let (ta, tb, dir) = (snap(rnd() * 6.3), snap(rnd() * 6.3), snap(rnd() * 6.3));
+            let r = (0.25 + 0.75 * rnd()) * (ma + mb);
+            let cb = Vec2::new(r * dir.cos(), r * dir.sin());
+            let ((a, ra), (b, rb)) = (placed(ma, Vec2::ZERO, ta), placed(mb, cb, tb));
+            let general = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, false);
+            let fast = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true);
+            let bits = |g: &Result<Option<ContactGeometry>, GeometryFailure>| {
+                g.map(|o| o.map(|g| (g.normal.x.to_bits(), g.normal.y.to_bits())))
+            };
+            assert_eq!(general, fast, "pose {k}");
+            assert_eq!(bits(&general), bits(&fast), "pose {k}: zero signs");
+            let (plain, hinted) = (
+                polyarc_polyarc_near_gap(&a, Vec2::ZERO, ra, &b, cb, rb, false).0,
+                polyarc_polyarc_near_gap(&a, Vec2::ZERO, ra, &b, cb, rb, true).0,
+            );
+            assert_eq!(plain, hinted, "pose {k}: touching hint");
+            assert_eq!(plain, general, "pose {k}: masks");
+            if let Ok(Some(g)) = general {
+                contacts += 1;
+                lenses += (g.crossings == 2) as usize;
+            }
+        }
+        assert!(
+            contacts > 10_000 && lenses > contacts / 2,
+            "{contacts} contacts, {lenses} with two crossings"
+        );
+    }
 }
