@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Two arcdem binaries side by side on one workload: both run at the same time, one thread each,
+# so both see the same machine (on a shared, noisy machine rates from different moments differ
+# by ±20 %; the ratio of a side-by-side pair is what to quote). Needs two free cores.
+#
+#   scripts/bench_ab.sh OLD_BINARY NEW_BINARY [WORKLOAD] [STEPS] [REPS]
+#   e.g. git worktree add /tmp/old HEAD~1 && (cd /tmp/old && cargo build --release) &&
+#        scripts/bench_ab.sh /tmp/old/target/release/arcdem target/release/arcdem oval10k 3000 3
+#
+# Prints one line per pair of runs: the two rates (M particle-steps/s) and new/old.
+set -eu
+old=$1; new=$2; wl=${3:-oval10k}; steps=${4:-2000}; reps=${5:-3}
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+rate() { python3 -c 'import json,sys; print("%.3f" % (json.load(open(sys.argv[1]))["particle_steps_per_second"]/1e6))' "$1"; }
+for r in $(seq "$reps"); do
+  "$old" bench --workload "$wl" --threads 1 --steps "$steps" --warmup 300 --json > "$tmp/old.json" &
+  "$new" bench --workload "$wl" --threads 1 --steps "$steps" --warmup 300 --json > "$tmp/new.json" &
+  wait
+  o=$(rate "$tmp/old.json"); n=$(rate "$tmp/new.json")
+  echo "pair $r: old $o new $n new/old $(python3 -c "print('%.3f' % ($n / $o))")"
+done
