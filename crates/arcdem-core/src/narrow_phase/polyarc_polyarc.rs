@@ -335,20 +335,7 @@ fn overlap_with(
     if region.overflow {
         return Err(RegionOverflow);
     }
-    let (area, point) = region.finish();
-    if !(area > 0.0) {
-        return Ok(None); // an overlap too thin to have an area in floating point
-    }
-    Ok(Some(ContactGeometry {
-        area,
-        chord,
-        normal,
-        point,
-        depth: (region.max_along - region.min_along).max(0.0),
-        p1,
-        p2: at(1).a.p,
-        crossings: m as u8,
-    }))
+    Ok(closed(&region, chord, normal, p1, at(1).a.p, m as u8))
 }
 
 /// The common overlap of two crossings on one pair of arcs, one entering B and one leaving
@@ -396,20 +383,34 @@ fn lens(
     region.segment_of(ai, entry.a.u, exit.a.u, true);
     region.vertex(exit.b.p);
     region.segment_of(bj, exit.b.u, entry.b.u, false);
+    Some(closed(&region, chord, normal, p1, exit.a.p, 2))
+}
+
+/// The contact of a walked overlap region: `None` when it is too thin to have an area in
+/// floating point.
+#[inline]
+fn closed(
+    region: &Region,
+    chord: f64,
+    normal: Vec2,
+    p1: Vec2,
+    p2: Vec2,
+    crossings: u8,
+) -> Option<ContactGeometry> {
     let (area, point) = region.finish();
     if !(area > 0.0) {
-        return Some(None);
+        return None;
     }
-    Some(Some(ContactGeometry {
+    Some(ContactGeometry {
         area,
         chord,
         normal,
         point,
         depth: (region.max_along - region.min_along).max(0.0),
         p1,
-        p2: exit.a.p,
-        crossings: 2,
-    }))
+        p2,
+        crossings,
+    })
 }
 
 /// Fast path for two discs (centres `ca`, `cb`, radii `ra`, `rb`). With `with_area = false`
