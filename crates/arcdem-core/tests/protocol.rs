@@ -281,15 +281,19 @@ fn shear_params(boundary: Boundary, strain: f64, ramp_strain: f64, record: f64) 
     }
 }
 
-fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World, Biaxial) {
+/// A fresh world continuing the shared consolidated specimen bit for bit.
+fn consolidated_copy() -> World {
     let (w0, _) = consolidated();
-    let m = mix();
-    let mut w = World::from_state(
-        m.shapes().unwrap(),
+    World::from_state(
+        mix().shapes().unwrap(),
         LawSpec::default().build().unwrap(),
         &w0.state(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn shear_with_ramp(boundary: Boundary, strain: f64, ramp_strain: f64) -> (World, Biaxial) {
+    let mut w = consolidated_copy();
     let params = shear_params(boundary, strain, ramp_strain, 0.002);
     let mut b = Biaxial::start(params, &mut w).unwrap();
     while !b.done {
@@ -670,14 +674,7 @@ fn check_membrane(w: &World, b: &Biaxial) -> f64 {
 #[test]
 fn the_membrane_holds_sigma3_and_shears_to_20_percent_without_losing_a_particle() {
     use arcdem_core::protocol::biaxial::platen_distance;
-    let (w0, _) = consolidated();
-    let m = mix();
-    let mut w = World::from_state(
-        m.shapes().unwrap(),
-        LawSpec::default().build().unwrap(),
-        &w0.state(),
-    )
-    .unwrap();
+    let mut w = consolidated_copy();
     let params = shear_params(Boundary::Flexible, 0.2, 0.005, 0.005);
     let mut b = Biaxial::start(params, &mut w).unwrap();
     assert_eq!(w.walls.len(), 2, "the lateral walls are replaced");
