@@ -100,6 +100,16 @@ enum Command {
         #[arg(long, default_value = "compare.png")]
         out: PathBuf,
     },
+    /// The shear band of a rotation field: a run folder's rotation_E.csv (or any CSV with
+    /// x_mm, y_mm and rotation_deg columns); prints summary.json's shear_band object (null when
+    /// no band stands out).
+    Band {
+        /// The rotation field (CSV).
+        file: PathBuf,
+        /// The grains' mean size in mm (default: from the config.toml beside the file).
+        #[arg(long)]
+        mean_size_mm: Option<f64>,
+    },
     /// Print a configuration preset: `default` or `paper`.
     Config {
         /// Which one.
@@ -271,6 +281,11 @@ fn real_main() -> Result<i32> {
                     .collect::<Vec<_>>()
                     .join(", ")
             );
+            Ok(0)
+        }
+        Command::Band { file, mean_size_mm } => {
+            let band = report::band_of_file(&file, mean_size_mm)?;
+            println!("{}", serde_json::to_string_pretty(&band)?);
             Ok(0)
         }
         Command::Config { which } => {

@@ -195,15 +195,8 @@ impl Summary {
                 let rot: Vec<f64> = (0..p.len())
                     .map(|i| p.angle[i] - b.angle0.get(i).copied().unwrap_or(p.angle[i]))
                     .collect();
-                arcdem_core::measure::fields::shear_band(&p.pos, &rot, b.params.mean_size).map(
-                    |s| ShearBandSummary {
-                        angle_deg: s.angle_deg,
-                        thickness_mm: s.thickness * 1e3,
-                        contrast: s.contrast,
-                        kind: s.kind,
-                        second_angle_deg: s.second_angle_deg,
-                    },
-                )
+                arcdem_core::measure::fields::shear_band(&p.pos, &rot, b.params.mean_size)
+                    .map(ShearBandSummary::from)
             },
             peak_stress_ratio_wall: r,
             peak_friction_angle_wall_deg: friction_angle(r).to_degrees(),
@@ -367,6 +360,81 @@ pub struct ShearBandSummary {
     pub contrast: f64,
     pub kind: String,
     pub second_angle_deg: Option<f64>,
+}
+
+impl From<arcdem_core::measure::fields::ShearBand> for ShearBandSummary {
+    fn from(s: arcdem_core::measure::fields::ShearBand) -> Self {
+        ShearBandSummary {
+            angle_deg: s.angle_deg,
+            thickness_mm: s.thickness * 1e3,
+            contrast: s.contrast,
+            kind: s.kind,
+            second_angle_deg: s.second_angle_deg,
+        }
+    }
+}
+
+/// `arcdem band`: the shear band of a rotation field saved as `rotation_E.csv` (or any CSV
+/// with the columns `x_mm`, `y_mm` and `rotation_deg`), for grains of mean size `mean_size_mm`
+/// (default: from the `config.toml` beside the file, as in a run folder). None: no band
+/// stands out.
+pub fn band_of_file(file: &Path, mean_size_mm: Option<f64>) -> Result<Option<ShearBandSummary>> {
+    use anyhow::{anyhow, bail, Context};
+    let size = match mean_size_mm {
+        Some(d) if d > 0.0 && d.is_finite() => d * 1e-3,
+        Some(d) => bail!("--mean-size-mm must be a positive size in mm, got {d}"),
+        None => {
+            let cfg_path = file
+                .parent()
+                .unwrap_or_else(|| Path::new("."))
+                .join("config.toml");
+            let text = std::fs::read_to_string(&cfg_path).map_err(|_| {
+                anyhow!(
+                    "no config.toml beside {} to take the grains' mean size from: give --mean-size-mm",
+                    file.display()
+                )
+            })?;
+            let origin = cfg_path.display().to_string();
+            let cfg = Config::with_overrides(&text, &origin, &[])?;
+            crate::si::mix(&cfg)
+                .mean_size()
+                .map_err(|e| anyhow!("{origin}: {e}"))?
+        }
+    };
+    let mut rd =
+        csv::Reader::from_path(file).with_context(|| format!("reading {}", file.display()))?;
+    let head = rd.headers()?.clone();
+    let col = |name: &str| {
+        head.iter()
+            .position(|h| h == name)
+            .ok_or_else(|| anyhow!("{}: no column {name}", file.display()))
+    };
+    let (cx, cy, cr) = (col("x_mm")?, col("y_mm")?, col("rotation_deg")?);
+    let (mut pos, mut rot) = (Vec::new(), Vec::new());
+    for (k, r) in rd.records().enumerate() {
+        let r = r.with_context(|| format!("{}: row {}", file.display(), k + 2))?;
+        let num =
+            |c: usize| -> Result<f64> {
+                let v: f64 =
+                    r.get(c).unwrap_or("").trim().parse().with_context(|| {
+                        format!("{}: row {}: not a number", file.display(), k + 2)
+                    })?;
+                if !v.is_finite() {
+                    bail!("{}: row {}: a non-finite value", file.display(), k + 2);
+                }
+                Ok(v)
+            };
+        pos.push(Vec2::new(num(cx)? * 1e-3, num(cy)? * 1e-3));
+        rot.push(num(cr)?.to_radians());
+    }
+    if pos.len() < 10 {
+        bail!(
+            "{}: {} particles, too few for a band (at least 10)",
+            file.display(),
+            pos.len()
+        );
+    }
+    Ok(arcdem_core::measure::fields::shear_band(&pos, &rot, size).map(ShearBandSummary::from))
 }
 
 /// The summary of one mask in `summary.json`.
@@ -777,9 +845,15 @@ pub fn void_ratio_note(e: f64, target: f64, tol: f64, compaction: Option<f64>) -
     }
 }
 
+/// The columns of `rotation_E.csv`: particle id, centroid now and at the start of shearing
+/// (mm, the frame of the snapshots), rotation since then (degrees, counter-clockwise positive).
+pub const ROTATION_CSV_HEADER: &[&str] = &["id", "x_mm", "y_mm", "x0_mm", "y0_mm", "rotation_deg"];
+
 /// `grid_E.png` and `rotation_E.png` at axial strain E (%): the grid painted at the start of
 /// shearing carried by the particles, and each particle's rotation since then (blue
-/// clockwise, red counter-clockwise), like the paper's Figures 12 and 13.
+/// clockwise, red counter-clockwise), like the paper's Figures 12 and 13; `rotation_E.csv`
+/// holds the field itself (a row per particle: its centroid now and at the start of shearing,
+/// its rotation).
 pub fn localisation_pictures(
     out: &Path,
     world: &World,
@@ -830,6 +904,22 @@ pub fn localisation_pictures(
     let rot: Vec<f64> = (0..p.len())
         .map(|i| (p.angle[i] - b.angle0[i]).to_degrees())
         .collect();
+    let rows: Vec<Vec<String>> = (0..p.len())
+        .map(|i| {
+            vec![
+                i.to_string(),
+                format!("{:.6}", p.pos[i].x * 1e3),
+                format!("{:.6}", p.pos[i].y * 1e3),
+                format!("{:.6}", b.pos0[i].x * 1e3),
+                format!("{:.6}", b.pos0[i].y * 1e3),
+                format!("{:.6}", rot[i]),
+            ]
+        })
+        .collect();
+    write_atomic(
+        &out.join(format!("rotation_{name}.csv")),
+        &csv_bytes(ROTATION_CSV_HEADER, &rows)?,
+    )?;
     let mut mags: Vec<f64> = rot.iter().map(|r| r.abs()).collect();
     mags.sort_by(f64::total_cmp);
     let limit = mags[(0.95 * (mags.len() - 1) as f64) as usize].max(1e-6);

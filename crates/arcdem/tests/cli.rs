@@ -281,9 +281,46 @@ fn run_writes_every_output_with_its_columns_and_keys() {
         "curves.png",
         "final.png",
         "masks.png",
+        "grid_15.0.png",
+        "rotation_15.0.png",
     ] {
         assert_png(&dir.join(f));
     }
+    // the rotation field beside its picture, a row per particle; `arcdem band` on it finds
+    // the band summary.json reports (the file rounds to 1 nm and 1e-6°)
+    let (head, rows) = read_csv(&dir.join("rotation_15.0.csv"));
+    assert_eq!(
+        head.iter().collect::<Vec<_>>().join(","),
+        "id,x_mm,y_mm,x0_mm,y0_mm,rotation_deg"
+    );
+    assert_eq!(rows.len() as u64, s["particles"].as_u64().unwrap());
+    let band = arcdem()
+        .args(["band", dir.join("rotation_15.0.csv").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_ok(&band);
+    let band: Value = serde_json::from_slice(&band.stdout).unwrap();
+    let want = &s["shear_band"];
+    assert_eq!(band.is_null(), want.is_null(), "{band} vs {want}");
+    if !want.is_null() {
+        assert_eq!(band["kind"], want["kind"], "{band} vs {want}");
+        let d = band["angle_deg"].as_f64().unwrap() - want["angle_deg"].as_f64().unwrap();
+        assert!(d.abs() <= 1.0, "{band} vs {want}");
+    }
+    // without a config beside it, the grains' size must be given
+    let lone = root().join("lone_rotation.csv");
+    std::fs::copy(dir.join("rotation_15.0.csv"), &lone).unwrap();
+    let out = arcdem()
+        .args(["band", lone.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(refused(&out, "band without a size").contains("--mean-size-mm"));
+    assert_ok(
+        &arcdem()
+            .args(["band", lone.to_str().unwrap(), "--mean-size-mm", "1.5"])
+            .output()
+            .unwrap(),
+    );
     assert!(
         !dir.join("checkpoint.json").exists(),
         "a finished run keeps no checkpoint"

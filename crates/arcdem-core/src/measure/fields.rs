@@ -8,15 +8,18 @@
 //! centroids now (piecewise-linear: exact for an affine motion of the centroids). Nodes outside
 //! the centroids' hull follow their nearest particle.
 //!
-//! **Band** (*choice*): the activity of particle i is |ω_i − median ω|, ω its rotation; for
-//! every direction θ (1° steps) the particles are binned by their distance from a line of
-//! direction θ (bins a band-width w = 6 d̄ wide, shifted by w/4), and the band is the (θ, bin)
-//! whose mean activity stands highest over the specimen's mean (its *contrast*; below 1.25 no
-//! band is reported). Its thickness
-//! is the width of the activity profile across it at half its height above the mean. A second
-//! band of the other slope with at least 0.7 × the first's contrast makes the pattern "X";
-//! else a band falling from left to right is "a" (Tatsuoka et al.'s type a, from the upper left
-//! towards the lower right corner) and one rising from left to right "b".
+//! **Band** (*choice*, docs/theory.md §5.4): under axial compression a band rising from left to
+//! right ("b") is sheared so that its particles turn counter-clockwise, one falling from left to
+//! right ("a") clockwise. So, with ω_i the rotation of particle i and m the median, the
+//! activity of a direction θ > 0 is the counter-clockwise excess max(ω_i − m, 0), of θ < 0 the
+//! clockwise excess max(m − ω_i, 0). For every direction 10° ≤ |θ| ≤ 85° (1° steps) the
+//! particles are binned by their distance from a line of direction θ (bins a band-width
+//! w = 6 d̄ wide, shifted by w/4), and the band is the (θ, bin) whose mean activity stands
+//! highest over the specimen's mean of |ω_i − m| (its *contrast*; below 1.25 no band is
+//! reported). Its thickness is the width of the activity profile across it at half its height
+//! above the mean. A second band of the other slope with at least 0.7 × the first's contrast
+//! makes the pattern "X"; else the first band's slope gives "a" (Tatsuoka et al.'s type a,
+//! from the upper left towards the lower right corner) or "b".
 
 use crate::math::Vec2;
 use serde::{Deserialize, Serialize};
@@ -163,15 +166,20 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
     let mut sorted = rotation.to_vec();
     sorted.sort_by(f64::total_cmp);
     let median = sorted[n / 2];
-    let act: Vec<f64> = rotation.iter().map(|r| (r - median).abs()).collect();
-    let mean = act.iter().sum::<f64>() / n as f64;
+    let abs: Vec<f64> = rotation.iter().map(|r| (r - median).abs()).collect();
+    let mean = abs.iter().sum::<f64>() / n as f64;
     if !(mean > 0.0) {
         return None;
     }
+    // the sense of rotation that shears a band of each slope under compression
+    let ccw: Vec<f64> = rotation.iter().map(|r| (r - median).max(0.0)).collect();
+    let cw: Vec<f64> = rotation.iter().map(|r| (median - r).max(0.0)).collect();
+    let activity = |theta: f64| if theta > 0.0 { &ccw } else { &cw };
     let c = pos.iter().fold(Vec2::ZERO, |a, &p| a + p) * (1.0 / n as f64);
     let w = 6.0 * size;
-    // (contrast, angle, offset) of the best bin for each direction
+    // (contrast, offset) of the best bin for a direction
     let best_at = |theta: f64| -> (f64, f64) {
+        let act = activity(theta);
         let nrm = Vec2::new(-theta.sin(), theta.cos());
         let s: Vec<f64> = pos.iter().map(|&p| (p - c).dot(nrm)).collect();
         let (lo, hi) = s
@@ -181,7 +189,7 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
         let mut start = lo;
         while start + w <= hi + 1e-12 {
             let (mut sum, mut k) = (0.0, 0usize);
-            for (si, ai) in s.iter().zip(&act) {
+            for (si, ai) in s.iter().zip(act) {
                 if *si >= start && *si < start + w {
                     sum += ai;
                     k += 1;
@@ -198,7 +206,10 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
         }
         best
     };
-    let scan: Vec<(f64, f64, f64)> = (-89..=90)
+    // inclined directions only: a horizontal or vertical line is no shear band of a
+    // compression test (and the layers along the platens and the sides would pass for one)
+    let scan: Vec<(f64, f64, f64)> = (-85..=-10)
+        .chain(10..=85)
         .map(|d| {
             let t = (d as f64).to_radians();
             let (k, off) = best_at(t);
@@ -217,9 +228,10 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
     // thickness: the activity profile across the band, its width at half height above mean
     let nrm = Vec2::new(-theta.sin(), theta.cos());
     let step = 0.5 * size;
+    let act = activity(theta);
     let profile = |s0: f64| {
         let (mut sum, mut k) = (0.0, 0usize);
-        for (p, a) in pos.iter().zip(&act) {
+        for (p, a) in pos.iter().zip(act) {
             if ((*p - c).dot(nrm) - s0).abs() < 1.5 * size {
                 sum += a;
                 k += 1;
@@ -309,46 +321,48 @@ mod tests {
         }
     }
 
+    /// A rotation field of bands `(direction in degrees, rotation in rad)`, 6 mm thick, through
+    /// the cloud's centre.
+    fn bands(p: &[Vec2], bands: &[(f64, f64)]) -> Vec<f64> {
+        let c = Vec2::new(0.02, 0.04);
+        p.iter()
+            .map(|&q| {
+                bands
+                    .iter()
+                    .filter(|(deg, _)| {
+                        let t = deg.to_radians();
+                        ((q - c).dot(Vec2::new(-t.sin(), t.cos()))).abs() < 3e-3
+                    })
+                    .map(|b| b.1)
+                    .sum()
+            })
+            .collect()
+    }
+
     #[test]
     fn a_band_of_rotating_particles_is_found_with_its_slope() {
         let p = cloud();
-        for (deg, kind) in [(-55.0f64, "a"), (50.0, "b")] {
-            let t = deg.to_radians();
-            let c = Vec2::new(0.02, 0.04);
-            let nrm = Vec2::new(-t.sin(), t.cos());
-            let rot: Vec<f64> = p
-                .iter()
-                .map(|&q| {
-                    if ((q - c).dot(nrm)).abs() < 3e-3 {
-                        0.2
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let b = shear_band(&p, &rot, 1e-3).unwrap();
+        // under compression a falling band turns its particles clockwise, a rising one
+        // counter-clockwise
+        for (deg, turn, kind) in [(-55.0f64, -0.2, "a"), (50.0, 0.2, "b"), (-35.0, -0.1, "a")] {
+            let b = shear_band(&p, &bands(&p, &[(deg, turn)]), 1e-3).unwrap();
             assert_eq!(b.kind, kind, "{b:?}");
             assert!((b.angle_deg - deg).abs() <= 3.0, "{b:?}");
             assert!((b.thickness - 6e-3).abs() < 3e-3, "{b:?}");
+            assert!(b.second_angle_deg.is_none(), "{b:?}");
         }
-        // two crossing bands
-        let c = Vec2::new(0.02, 0.04);
-        let rot: Vec<f64> = p
-            .iter()
-            .map(|&q| {
-                let on = |deg: f64| {
-                    let t = deg.to_radians();
-                    ((q - c).dot(Vec2::new(-t.sin(), t.cos()))).abs() < 3e-3
-                };
-                if on(-55.0) || on(55.0) {
-                    0.2
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let b = shear_band(&p, &rot, 1e-3).unwrap();
+        // two crossing bands, each turning its own way
+        let b = shear_band(&p, &bands(&p, &[(-55.0, -0.2), (55.0, 0.2)]), 1e-3).unwrap();
         assert_eq!(b.kind, "X", "{b:?}");
+        let second = b.second_angle_deg.unwrap();
+        assert!((b.angle_deg.abs() - 55.0).abs() <= 3.0, "{b:?}");
+        assert!((second.abs() - 55.0).abs() <= 3.0, "{b:?}");
+        assert!(b.angle_deg * second < 0.0, "{b:?}");
+        // a falling line of particles that turn counter-clockwise beside a rising band is
+        // not the rising band's conjugate (it does not shear that way): one band, type b
+        let b = shear_band(&p, &bands(&p, &[(55.0, 0.2), (-55.0, 0.2)]), 1e-3).unwrap();
+        assert_eq!(b.kind, "b", "{b:?}");
+        assert!((b.angle_deg - 55.0).abs() <= 3.0, "{b:?}");
         // no band in a uniform rotation
         assert!(shear_band(&p, &vec![0.1; p.len()], 1e-3).is_none());
     }

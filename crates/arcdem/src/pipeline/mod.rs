@@ -246,8 +246,9 @@ impl Pipeline {
             let _ = std::fs::remove_dir_all(self.out.join("vtk"));
             for e in std::fs::read_dir(&self.out).into_iter().flatten().flatten() {
                 let name = e.file_name().to_string_lossy().into_owned();
-                if (name.starts_with("grid_") || name.starts_with("rotation_"))
-                    && name.ends_with(".png")
+                if (name.starts_with("grid_") && name.ends_with(".png"))
+                    || (name.starts_with("rotation_")
+                        && (name.ends_with(".png") || name.ends_with(".csv")))
                 {
                     let _ = std::fs::remove_file(e.path());
                 }
