@@ -388,12 +388,14 @@ pub fn band_of_file(file: &Path, mean_size_mm: Option<f64>) -> Result<Option<She
                 .parent()
                 .unwrap_or_else(|| Path::new("."))
                 .join("config.toml");
-            let text = std::fs::read_to_string(&cfg_path).map_err(|_| {
-                anyhow!(
+            if !cfg_path.exists() {
+                bail!(
                     "no config.toml beside {} to take the grains' mean size from: give --mean-size-mm",
                     file.display()
-                )
-            })?;
+                );
+            }
+            let text = std::fs::read_to_string(&cfg_path)
+                .with_context(|| format!("reading {}", cfg_path.display()))?;
             let origin = cfg_path.display().to_string();
             let cfg = Config::with_overrides(&text, &origin, &[])?;
             crate::si::mix(&cfg)
@@ -401,29 +403,54 @@ pub fn band_of_file(file: &Path, mean_size_mm: Option<f64>) -> Result<Option<She
                 .map_err(|e| anyhow!("{origin}: {e}"))?
         }
     };
-    let mut rd =
-        csv::Reader::from_path(file).with_context(|| format!("reading {}", file.display()))?;
-    let head = rd.headers()?.clone();
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    if text.trim().is_empty() {
+        bail!(
+            "{} is empty: a rotation field needs a header and a row per particle",
+            file.display()
+        );
+    }
+    let mut rd = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let head = rd
+        .headers()
+        .with_context(|| format!("{}: reading the header", file.display()))?
+        .clone();
     let col = |name: &str| {
-        head.iter()
-            .position(|h| h == name)
-            .ok_or_else(|| anyhow!("{}: no column {name}", file.display()))
+        head.iter().position(|h| h == name).ok_or_else(|| {
+            anyhow!(
+                "{}: no column {name} (the header has {}; a rotation field needs x_mm, y_mm and rotation_deg)",
+                file.display(),
+                head.iter().collect::<Vec<_>>().join(", ")
+            )
+        })
     };
     let (cx, cy, cr) = (col("x_mm")?, col("y_mm")?, col("rotation_deg")?);
     let (mut pos, mut rot) = (Vec::new(), Vec::new());
     for (k, r) in rd.records().enumerate() {
-        let r = r.with_context(|| format!("{}: row {}", file.display(), k + 2))?;
-        let num =
-            |c: usize| -> Result<f64> {
-                let v: f64 =
-                    r.get(c).unwrap_or("").trim().parse().with_context(|| {
-                        format!("{}: row {}: not a number", file.display(), k + 2)
-                    })?;
-                if !v.is_finite() {
-                    bail!("{}: row {}: a non-finite value", file.display(), k + 2);
-                }
-                Ok(v)
-            };
+        let line = k + 2;
+        let r = r.with_context(|| format!("{}: line {line}", file.display()))?;
+        let num = |c: usize| -> Result<f64> {
+            let cell = r.get(c).unwrap_or("");
+            let v: f64 = cell.parse().map_err(|_| {
+                anyhow!(
+                    "{}: line {line}, column {}: {cell:?} is not a number",
+                    file.display(),
+                    &head[c]
+                )
+            })?;
+            if !v.is_finite() {
+                bail!(
+                    "{}: line {line}, column {}: {cell} is not finite",
+                    file.display(),
+                    &head[c]
+                );
+            }
+            Ok(v)
+        };
         pos.push(Vec2::new(num(cx)? * 1e-3, num(cy)? * 1e-3));
         rot.push(num(cr)?.to_radians());
     }

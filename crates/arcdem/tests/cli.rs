@@ -307,20 +307,6 @@ fn run_writes_every_output_with_its_columns_and_keys() {
         let d = band["angle_deg"].as_f64().unwrap() - want["angle_deg"].as_f64().unwrap();
         assert!(d.abs() <= 1.0, "{band} vs {want}");
     }
-    // without a config beside it, the grains' size must be given
-    let lone = root().join("lone_rotation.csv");
-    std::fs::copy(dir.join("rotation_15.0.csv"), &lone).unwrap();
-    let out = arcdem()
-        .args(["band", lone.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(refused(&out, "band without a size").contains("--mean-size-mm"));
-    assert_ok(
-        &arcdem()
-            .args(["band", lone.to_str().unwrap(), "--mean-size-mm", "1.5"])
-            .output()
-            .unwrap(),
-    );
     assert!(
         !dir.join("checkpoint.json").exists(),
         "a finished run keeps no checkpoint"
@@ -474,6 +460,99 @@ fn run_writes_every_output_with_its_columns_and_keys() {
     }
     let last = last_axial_strain(&rows);
     assert!(last >= 0.02 - 1e-9, "the run ends at ε1 = {last}");
+}
+
+/// A rotation field of 60 × 120 grains at a 2 mm pitch (a 120 × 240 mm specimen) with a
+/// 10 mm band rising at 55° whose grains turn counter-clockwise by 5°, over a reproducible
+/// noise of ±1°.
+fn band_field() -> String {
+    let mut x: u64 = 12345;
+    let mut text = String::from("id,x_mm,y_mm,x0_mm,y0_mm,rotation_deg\n");
+    let t = 55f64.to_radians();
+    for j in 0..120 {
+        for i in 0..60 {
+            x = x
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let noise = 2.0 * ((x >> 11) as f64 / (1u64 << 53) as f64) - 1.0;
+            let (px, py) = (1.0 + 2.0 * i as f64, 1.0 + 2.0 * j as f64);
+            let across = -(px - 60.0) * t.sin() + (py - 120.0) * t.cos();
+            let turn = if across.abs() < 5.0 { 5.0 } else { 0.0 } + noise;
+            text += &format!("{},{px},{py},{px},{py},{turn}\n", j * 60 + i);
+        }
+    }
+    text
+}
+
+#[test]
+fn band_estimates_a_saved_field_and_refuses_a_bad_one() {
+    let dir = root().join("band");
+    std::fs::create_dir_all(&dir).unwrap();
+    let field = dir.join("rotation_15.0.csv");
+    std::fs::write(&field, band_field()).unwrap();
+    let band = |file: &Path, extra: &[&str]| {
+        let mut c = arcdem();
+        c.arg("band").arg(file).args(extra);
+        c.output().unwrap()
+    };
+    // the grains' size from the config beside the field (a run folder's)
+    let without = band(&field, &[]);
+    assert!(
+        refused(&without, "band without a size").contains("--mean-size-mm"),
+        "no config.toml beside it, no size"
+    );
+    let out = arcdem().args(["config", "default"]).output().unwrap();
+    assert_ok(&out);
+    std::fs::write(dir.join("config.toml"), &out.stdout).unwrap();
+    for extra in [&[][..], &["--mean-size-mm", "1.5"][..]] {
+        let out = band(&field, extra);
+        assert_ok(&out);
+        let b: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(b["kind"], "b", "{b}");
+        assert!(
+            (b["angle_deg"].as_f64().unwrap() - 55.0).abs() <= 4.0,
+            "{b}"
+        );
+        let th = b["thickness_mm"].as_f64().unwrap();
+        assert!((4.0..=16.0).contains(&th), "{b}");
+    }
+    // bad files and sizes, each refused with a message that says what is wrong
+    let bad = |name: &str, text: &str, extra: &[&str], says: &str| {
+        let f = dir.join(name);
+        std::fs::write(&f, text).unwrap();
+        let err = refused(&band(&f, extra), name);
+        assert!(err.contains(says), "{name}: {err}");
+    };
+    bad("empty.csv", "", &[], "is empty");
+    bad(
+        "nocol.csv",
+        "id,x_mm,y_mm\n0,1,2\n",
+        &[],
+        "no column rotation_deg",
+    );
+    let mut text = band_field();
+    text += "7200,1.0,abc,1.0,1.0,0.0\n";
+    bad(
+        "word.csv",
+        &text,
+        &[],
+        "column y_mm: \"abc\" is not a number",
+    );
+    bad("few.csv", "x_mm,y_mm,rotation_deg\n1,2,3\n", &[], "too few");
+    bad(
+        "size.csv",
+        &band_field(),
+        &["--mean-size-mm", "0"],
+        "positive size",
+    );
+    // a byte-order mark and padded headers are read
+    let f = dir.join("bom.csv");
+    std::fs::write(
+        &f,
+        format!("\u{feff}{}", band_field().replacen("x_mm", " x_mm ", 1)),
+    )
+    .unwrap();
+    assert_ok(&band(&f, &[]));
 }
 
 #[test]

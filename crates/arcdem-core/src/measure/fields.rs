@@ -14,10 +14,11 @@
 //! activity of a direction θ > 0 is the counter-clockwise excess max(ω_i − m, 0), of θ < 0 the
 //! clockwise excess max(m − ω_i, 0). For every direction 10° ≤ |θ| ≤ 85° (1° steps) the
 //! particles are binned by their distance from a line of direction θ (bins a band-width
-//! w = 6 d̄ wide, shifted by w/4), and the band is the (θ, bin) whose mean activity stands
-//! highest over the specimen's mean of |ω_i − m| (its *contrast*; below 1.25 no band is
-//! reported). Its thickness is the width of the activity profile across it at half its height
-//! above the mean. A second band of the other slope with at least 0.7 × the first's contrast
+//! w = 6 d̄ wide, shifted by w/4; a bin with fewer than half the grains of the direction's
+//! fullest bin clips a corner and is left out), and the band is the (θ, bin) whose mean activity stands
+//! highest over the specimen's mean of the same activity (its *contrast*; below 1.25, or less
+//! than 6 standard errors above that mean, no band is reported). Its thickness is the width of the activity profile across it at half its
+//! height above that mean. A second band of the other slope with at least 0.7 × the first's contrast
 //! makes the pattern "X"; else the first band's slope gives "a" (Tatsuoka et al.'s type a,
 //! from the upper left towards the lower right corner) or "b".
 
@@ -141,6 +142,11 @@ impl PaintedGrid {
 /// The contrast below which no band is reported.
 pub const MIN_CONTRAST: f64 = 1.25;
 
+/// How many standard errors a band's mean activity must stand above the specimen's: the best
+/// of the ~10⁴ overlapping bins of a field of independent normal noise stands 2.6–3.6 above it
+/// (1 000 to 11 000 grains; docs/theory.md §5.4).
+pub const MIN_SIGNIFICANCE: f64 = 6.0;
+
 /// An estimated shear band.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShearBand {
@@ -148,7 +154,8 @@ pub struct ShearBand {
     pub angle_deg: f64,
     /// Thickness across it (m).
     pub thickness: f64,
-    /// Mean activity in the band over the specimen's mean.
+    /// Mean activity in the band over the specimen's mean of the same activity (the rotation
+    /// in the band's sense of shear).
     pub contrast: f64,
     /// "a" (falling from left to right), "b" (rising) or "X" (two crossing bands).
     pub kind: String,
@@ -166,26 +173,42 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
     let mut sorted = rotation.to_vec();
     sorted.sort_by(f64::total_cmp);
     let median = sorted[n / 2];
-    let abs: Vec<f64> = rotation.iter().map(|r| (r - median).abs()).collect();
-    let mean = abs.iter().sum::<f64>() / n as f64;
-    if !(mean > 0.0) {
-        return None;
-    }
-    // the sense of rotation that shears a band of each slope under compression
+    // the sense of rotation that shears a band of each slope under compression, and each
+    // sense's mean over the specimen (a sense no grain turns in has none: no band of that
+    // slope)
     let ccw: Vec<f64> = rotation.iter().map(|r| (r - median).max(0.0)).collect();
     let cw: Vec<f64> = rotation.iter().map(|r| (median - r).max(0.0)).collect();
-    let activity = |theta: f64| if theta > 0.0 { &ccw } else { &cw };
+    let moments = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / n as f64;
+        let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n as f64;
+        (m, var.sqrt())
+    };
+    let (ccw_m, cw_m) = (moments(&ccw), moments(&cw));
+    if !(ccw_m.0 + cw_m.0 > 0.0) {
+        return None;
+    }
+    let activity = |theta: f64| {
+        if theta > 0.0 {
+            (&ccw, ccw_m)
+        } else {
+            (&cw, cw_m)
+        }
+    };
     let c = pos.iter().fold(Vec2::ZERO, |a, &p| a + p) * (1.0 / n as f64);
     let w = 6.0 * size;
     // (contrast, offset) of the best bin for a direction
     let best_at = |theta: f64| -> (f64, f64) {
-        let act = activity(theta);
+        let (act, (mean, sd)) = activity(theta);
+        if !(mean > 0.0) {
+            return (0.0, 0.0);
+        }
         let nrm = Vec2::new(-theta.sin(), theta.cos());
         let s: Vec<f64> = pos.iter().map(|&p| (p - c).dot(nrm)).collect();
         let (lo, hi) = s
             .iter()
             .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-        let mut best = (0.0, 0.0);
+        // the bins' sums and counts
+        let mut bins = Vec::new();
         let mut start = lo;
         while start + w <= hi + 1e-12 {
             let (mut sum, mut k) = (0.0, 0usize);
@@ -195,14 +218,24 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
                     k += 1;
                 }
             }
-            // a bin needs enough particles to mean anything
-            if k >= 10 {
-                let contrast = sum / k as f64 / mean;
+            bins.push((sum, k, start + 0.5 * w));
+            start += 0.25 * w;
+        }
+        // a band crosses the specimen: a bin that clips a corner (fewer than half the grains
+        // of the direction's fullest bin, or under 10) is no band, and its few grains would
+        // stand out of any noise; and a band's mean stands above the specimen's by
+        // MIN_SIGNIFICANCE standard errors of a mean of k grains' activities
+        let fullest = bins.iter().map(|b| b.1).max().unwrap_or(0);
+        let mut best = (0.0, 0.0);
+        for &(sum, k, mid) in &bins {
+            let bin_mean = sum / k.max(1) as f64;
+            let significant = bin_mean - mean >= MIN_SIGNIFICANCE * sd / (k.max(1) as f64).sqrt();
+            if k >= 10 && 2 * k >= fullest && significant {
+                let contrast = bin_mean / mean;
                 if contrast > best.0 {
-                    best = (contrast, start + 0.5 * w);
+                    best = (contrast, mid);
                 }
             }
-            start += 0.25 * w;
         }
         best
     };
@@ -228,7 +261,7 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
     // thickness: the activity profile across the band, its width at half height above mean
     let nrm = Vec2::new(-theta.sin(), theta.cos());
     let step = 0.5 * size;
-    let act = activity(theta);
+    let (act, (mean, _)) = activity(theta);
     let profile = |s0: f64| {
         let (mut sum, mut k) = (0.0, 0usize);
         for (p, a) in pos.iter().zip(act) {
@@ -365,5 +398,46 @@ mod tests {
         assert!((b.angle_deg - 55.0).abs() <= 3.0, "{b:?}");
         // no band in a uniform rotation
         assert!(shear_band(&p, &vec![0.1; p.len()], 1e-3).is_none());
+        // a rising band whose grains turn clockwise is not sheared as a compression band
+        // rises: it is not reported as one
+        let b = shear_band(&p, &bands(&p, &[(50.0, -0.2)]), 1e-3);
+        assert!(
+            b.as_ref()
+                .is_none_or(|b| !(b.kind == "b" && (b.angle_deg - 50.0).abs() < 10.0)),
+            "{b:?}"
+        );
+    }
+
+    /// A reproducible noise in [−1, 1] (sum of three uniforms, roughly normal).
+    fn noise(n: usize) -> Vec<f64> {
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut u = move || {
+            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n).map(|_| (u() + u() + u()) / 1.5 - 1.0).collect()
+    }
+
+    #[test]
+    fn a_band_stands_out_of_a_noisy_field_with_its_thickness() {
+        let p = cloud();
+        let z = noise(p.len());
+        // noise alone: nothing stands out
+        let quiet: Vec<f64> = z.iter().map(|v| 0.05 * v).collect();
+        assert!(
+            shear_band(&p, &quiet, 1e-3).is_none(),
+            "{:?}",
+            shear_band(&p, &quiet, 1e-3)
+        );
+        // a 6 mm band turning by 1.5 × the noise's amplitude on top of it
+        for (deg, turn, kind) in [(55.0f64, 0.075, "b"), (-60.0, -0.075, "a")] {
+            let mut rot = bands(&p, &[(deg, turn)]);
+            rot.iter_mut().zip(&quiet).for_each(|(r, q)| *r += q);
+            let b = shear_band(&p, &rot, 1e-3).unwrap();
+            assert_eq!(b.kind, kind, "{b:?}");
+            assert!((b.angle_deg - deg).abs() <= 4.0, "{b:?}");
+            assert!((b.thickness - 6e-3).abs() < 2.5e-3, "{b:?}");
+            assert!(b.contrast > 2.0 * MIN_CONTRAST, "{b:?}");
+        }
     }
 }

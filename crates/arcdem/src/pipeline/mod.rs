@@ -65,6 +65,24 @@ pub const OUTPUT_FILES: [&str; 19] = [
     "boundary.pvd",
 ];
 
+/// A picture or field the localisation writes: `grid_E.png`, `rotation_E.png`,
+/// `rotation_E.csv` with E a strain in % (digits and a point), or one of them half-written
+/// (`rotation_E.csv.tmp`, as `write_atomic` names it).
+fn is_localisation_output(name: &str) -> bool {
+    let name = name.strip_suffix(".tmp").unwrap_or(name);
+    let strain =
+        |rest: &str| !rest.is_empty() && rest.chars().all(|c| c.is_ascii_digit() || c == '.');
+    if let Some(e) = name
+        .strip_prefix("grid_")
+        .and_then(|r| r.strip_suffix(".png"))
+    {
+        return strain(e);
+    }
+    name.strip_prefix("rotation_")
+        .and_then(|r| r.strip_suffix(".png").or_else(|| r.strip_suffix(".csv")))
+        .is_some_and(strain)
+}
+
 /// Where a saved pack or specimen named in the config is read from: the path as given (absolute,
 /// or relative to the working directory) when it exists there, else relative to the arcdem
 /// repository this binary was built from, so that the shipped `data/…` files are found from
@@ -246,9 +264,8 @@ impl Pipeline {
             let _ = std::fs::remove_dir_all(self.out.join("vtk"));
             for e in std::fs::read_dir(&self.out).into_iter().flatten().flatten() {
                 let name = e.file_name().to_string_lossy().into_owned();
-                if (name.starts_with("grid_") && name.ends_with(".png"))
-                    || (name.starts_with("rotation_")
-                        && (name.ends_with(".png") || name.ends_with(".csv")))
+                if is_localisation_output(&name)
+                    && !std::fs::canonicalize(e.path()).is_ok_and(|p| inputs.contains(&p))
                 {
                     let _ = std::fs::remove_file(e.path());
                 }
@@ -521,5 +538,33 @@ impl Pipeline {
         self.mix
             .critical_time_step(law)
             .map_err(|e| anyhow!("contact law: {e}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_localisation_output;
+
+    #[test]
+    fn only_the_localisation_outputs_are_taken_for_stale() {
+        for ours in [
+            "grid_15.0.png",
+            "rotation_15.0.png",
+            "rotation_4.0.csv",
+            "rotation_15.0.csv.tmp",
+            "grid_2.5.png.tmp",
+        ] {
+            assert!(is_localisation_output(ours), "{ours}");
+        }
+        for theirs in [
+            "rotation_notes.csv",
+            "rotation_.csv",
+            "rotation_15.0.txt",
+            "grid_15.0.csv",
+            "my_rotation_15.0.csv",
+            "rotation_15.0_band.csv",
+        ] {
+            assert!(!is_localisation_output(theirs), "{theirs}");
+        }
     }
 }
