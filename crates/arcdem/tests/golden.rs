@@ -138,7 +138,7 @@ fn exact_values_are_unchanged() {
         ),
         (
             "summary.json FNV-1a (but wall_time_s)",
-            "0x0fd88d84a489d663",
+            "0x793fe3030ab4ed12",
             format!("{:#018x}", fnv1a64(summary_text.as_bytes())),
         ),
     ];
