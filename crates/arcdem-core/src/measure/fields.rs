@@ -12,7 +12,8 @@
 //! right ("b") is sheared so that its particles turn counter-clockwise, one falling from left to
 //! right ("a") clockwise. So, with ω_i the rotation of particle i and m the median, the
 //! activity of a direction θ > 0 is the counter-clockwise excess max(ω_i − m, 0), of θ < 0 the
-//! clockwise excess max(m − ω_i, 0). For every direction 10° ≤ |θ| ≤ 85° (1° steps) the
+//! clockwise excess max(m − ω_i, 0); grains within 3 d̄ of the specimen's edges (they roll
+//! along the platens and the sides) are left out. For every direction 10° ≤ |θ| ≤ 85° (1° steps) the
 //! particles are binned by their distance from a line of direction θ (bins a band-width
 //! w = 6 d̄ wide, shifted by w/4; a bin with fewer than half the grains of the direction's
 //! fullest bin clips a corner and is left out), and the band is the (θ, bin) whose mean activity stands
@@ -163,11 +164,38 @@ pub struct ShearBand {
     pub second_angle_deg: Option<f64>,
 }
 
+/// The layer along the platens and the sides (in mean grain sizes) left out of the band
+/// estimate: grains there roll along the boundary and would pass for a band.
+pub const BOUNDARY_LAYER_SIZES: f64 = 3.0;
+
 /// Estimate the shear band from the particles' centroids `pos` and rotations `rotation` (rad),
-/// `size` the mean grain size (m). None with fewer than 10 particles.
+/// `size` the mean grain size (m). Grains within [`BOUNDARY_LAYER_SIZES`] sizes of the
+/// centroids' bounding box are left out; None with fewer than 10 left.
 pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand> {
+    if pos.len() < 10 || !(size > 0.0) {
+        return None;
+    }
+    let (lo, hi) = pos.iter().fold(
+        (Vec2::new(f64::MAX, f64::MAX), Vec2::new(f64::MIN, f64::MIN)),
+        |(a, b), p| {
+            (
+                Vec2::new(a.x.min(p.x), a.y.min(p.y)),
+                Vec2::new(b.x.max(p.x), b.y.max(p.y)),
+            )
+        },
+    );
+    let layer = BOUNDARY_LAYER_SIZES * size;
+    let (pos, rotation): (Vec<Vec2>, Vec<f64>) = pos
+        .iter()
+        .zip(rotation)
+        .filter(|(p, _)| {
+            p.x > lo.x + layer && p.x < hi.x - layer && p.y > lo.y + layer && p.y < hi.y - layer
+        })
+        .map(|(p, r)| (*p, *r))
+        .unzip();
+    let (pos, rotation) = (&pos[..], &rotation[..]);
     let n = pos.len();
-    if n < 10 || !(size > 0.0) {
+    if n < 10 {
         return None;
     }
     let mut sorted = rotation.to_vec();
@@ -398,6 +426,13 @@ mod tests {
         assert!((b.angle_deg - 55.0).abs() <= 3.0, "{b:?}");
         // no band in a uniform rotation
         assert!(shear_band(&p, &vec![0.1; p.len()], 1e-3).is_none());
+        // grains rolling along the bottom platen are no band (without the boundary layer
+        // left out, a layer like this one came out as a band at 11°)
+        let layer: Vec<f64> = p
+            .iter()
+            .map(|q| if q.y < 2.5e-3 { -0.3 } else { 0.0 })
+            .collect();
+        assert!(shear_band(&p, &layer, 1e-3).is_none());
         // a rising band whose grains turn clockwise is not sheared as a compression band
         // rises: it is not reported as one
         let b = shear_band(&p, &bands(&p, &[(50.0, -0.2)]), 1e-3);
