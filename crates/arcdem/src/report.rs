@@ -195,7 +195,14 @@ impl Summary {
                 let rot: Vec<f64> = (0..p.len())
                     .map(|i| p.angle[i] - b.angle0.get(i).copied().unwrap_or(p.angle[i]))
                     .collect();
-                arcdem_core::measure::fields::shear_band(&p.pos, &rot, b.params.mean_size)
+                // the boundary layer left out is the one at the start of shearing (the pos0
+                // of a run resumed from an older checkpoint may be missing: then now's)
+                let pos0 = if b.pos0.len() == p.len() {
+                    &b.pos0
+                } else {
+                    &p.pos
+                };
+                arcdem_core::measure::fields::shear_band(&p.pos, pos0, &rot, b.params.mean_size)
                     .map(ShearBandSummary::from)
             },
             peak_stress_ratio_wall: r,
@@ -429,7 +436,13 @@ pub fn band_of_file(file: &Path, mean_size_mm: Option<f64>) -> Result<Option<She
         })
     };
     let (cx, cy, cr) = (col("x_mm")?, col("y_mm")?, col("rotation_deg")?);
-    let (mut pos, mut rot) = (Vec::new(), Vec::new());
+    // the centroids at the start of shearing, when the file has them (rotation_E.csv does):
+    // the boundary layer left out is the one at the start
+    let start = match (col("x0_mm"), col("y0_mm")) {
+        (Ok(a), Ok(b)) => Some((a, b)),
+        _ => None,
+    };
+    let (mut pos, mut pos0, mut rot) = (Vec::new(), Vec::new(), Vec::new());
     for (k, r) in rd.records().enumerate() {
         let line = k + 2;
         let r = r.with_context(|| format!("{}: line {line}", file.display()))?;
@@ -451,7 +464,12 @@ pub fn band_of_file(file: &Path, mean_size_mm: Option<f64>) -> Result<Option<She
             }
             Ok(v)
         };
-        pos.push(Vec2::new(num(cx)? * 1e-3, num(cy)? * 1e-3));
+        let now = Vec2::new(num(cx)? * 1e-3, num(cy)? * 1e-3);
+        pos.push(now);
+        pos0.push(match start {
+            Some((a, b)) => Vec2::new(num(a)? * 1e-3, num(b)? * 1e-3),
+            None => now,
+        });
         rot.push(num(cr)?.to_radians());
     }
     if pos.len() < 10 {
@@ -461,7 +479,10 @@ pub fn band_of_file(file: &Path, mean_size_mm: Option<f64>) -> Result<Option<She
             pos.len()
         );
     }
-    Ok(arcdem_core::measure::fields::shear_band(&pos, &rot, size).map(ShearBandSummary::from))
+    Ok(
+        arcdem_core::measure::fields::shear_band(&pos, &pos0, &rot, size)
+            .map(ShearBandSummary::from),
+    )
 }
 
 /// The summary of one mask in `summary.json`.

@@ -12,13 +12,15 @@
 //! right ("b") is sheared so that its particles turn counter-clockwise, one falling from left to
 //! right ("a") clockwise. So, with ω_i the rotation of particle i and m the median, the
 //! activity of a direction θ > 0 is the counter-clockwise excess max(ω_i − m, 0), of θ < 0 the
-//! clockwise excess max(m − ω_i, 0); grains within 3 d̄ of the specimen's edges (they roll
-//! along the platens and the sides) are left out. For every direction 10° ≤ |θ| ≤ 85° (1° steps) the
+//! clockwise excess max(m − ω_i, 0); grains that were within 3 d̄ of the bounding box of the
+//! centroids at the start of shearing (they roll along the platens and the sides, and stay at
+//! the edge as a flexible specimen bulges) are left out. For every direction 20° ≤ |θ| ≤ 80° (1° steps) the
 //! particles are binned by their distance from a line of direction θ (bins a band-width
 //! w = 6 d̄ wide, shifted by w/4; a bin with fewer than half the grains of the direction's
 //! fullest bin clips a corner and is left out), and the band is the (θ, bin) whose mean activity stands
 //! highest over the specimen's mean of the same activity (its *contrast*; below 1.25, or less
-//! than 6 standard errors above that mean, no band is reported). Its thickness is the width of the activity profile across it at half its
+//! than 6 standard errors above that mean, no band is reported) and that crosses the specimen:
+//! each third of its grains along it carries a third of its excess over that mean or more. Its thickness is the width of the activity profile across it at half its
 //! height above that mean. A second band of the other slope with at least 0.7 × the first's contrast
 //! makes the pattern "X"; else the first band's slope gives "a" (Tatsuoka et al.'s type a,
 //! from the upper left towards the lower right corner) or "b".
@@ -168,14 +170,21 @@ pub struct ShearBand {
 /// estimate: grains there roll along the boundary and would pass for a band.
 pub const BOUNDARY_LAYER_SIZES: f64 = 3.0;
 
-/// Estimate the shear band from the particles' centroids `pos` and rotations `rotation` (rad),
-/// `size` the mean grain size (m). Grains within [`BOUNDARY_LAYER_SIZES`] sizes of the
-/// centroids' bounding box are left out; None with fewer than 10 left.
-pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand> {
-    if pos.len() < 10 || !(size > 0.0) {
+/// Each third of a band's grains along it must carry at least this share of the band's
+/// excess activity over the specimen's mean: a band crosses the specimen, while a layer of
+/// grains rolling along one platen or one side crosses an inclined bin at one end only.
+pub const MIN_THIRD_SHARE: f64 = 1.0 / 3.0;
+
+/// Estimate the shear band from the particles' centroids `pos` now, their centroids `pos0` at
+/// the start of shearing and their rotations `rotation` (rad) since then, `size` the mean grain
+/// size (m). Grains that were within [`BOUNDARY_LAYER_SIZES`] sizes of the bounding box of
+/// `pos0` are left out (pass `pos` again when the start is not known); None with fewer than 10
+/// left, or when `pos0` and `pos` differ in length.
+pub fn shear_band(pos: &[Vec2], pos0: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand> {
+    if pos.len() < 10 || !(size > 0.0) || pos0.len() != pos.len() {
         return None;
     }
-    let (lo, hi) = pos.iter().fold(
+    let (lo, hi) = pos0.iter().fold(
         (Vec2::new(f64::MAX, f64::MAX), Vec2::new(f64::MIN, f64::MIN)),
         |(a, b), p| {
             (
@@ -187,11 +196,12 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
     let layer = BOUNDARY_LAYER_SIZES * size;
     let (pos, rotation): (Vec<Vec2>, Vec<f64>) = pos
         .iter()
+        .zip(pos0)
         .zip(rotation)
-        .filter(|(p, _)| {
-            p.x > lo.x + layer && p.x < hi.x - layer && p.y > lo.y + layer && p.y < hi.y - layer
+        .filter(|((_, q), _)| {
+            q.x > lo.x + layer && q.x < hi.x - layer && q.y > lo.y + layer && q.y < hi.y - layer
         })
-        .map(|(p, r)| (*p, *r))
+        .map(|((p, _), r)| (*p, *r))
         .unzip();
     let (pos, rotation) = (&pos[..], &rotation[..]);
     let n = pos.len();
@@ -231,6 +241,7 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
             return (0.0, 0.0);
         }
         let nrm = Vec2::new(-theta.sin(), theta.cos());
+        let dir = Vec2::new(theta.cos(), theta.sin());
         let s: Vec<f64> = pos.iter().map(|&p| (p - c).dot(nrm)).collect();
         let (lo, hi) = s
             .iter()
@@ -246,22 +257,39 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
                     k += 1;
                 }
             }
-            bins.push((sum, k, start + 0.5 * w));
+            bins.push((sum, k, start));
             start += 0.25 * w;
         }
         // a band crosses the specimen: a bin that clips a corner (fewer than half the grains
         // of the direction's fullest bin, or under 10) is no band, and its few grains would
-        // stand out of any noise; and a band's mean stands above the specimen's by
-        // MIN_SIGNIFICANCE standard errors of a mean of k grains' activities
+        // stand out of any noise; a band's mean stands above the specimen's by
+        // MIN_SIGNIFICANCE standard errors of a mean of k grains' activities; and its activity
+        // runs along its whole length (each third of its grains along it, MIN_THIRD_SHARE)
         let fullest = bins.iter().map(|b| b.1).max().unwrap_or(0);
+        let along_whole_length = |from: f64, excess: f64| {
+            let mut g: Vec<(f64, f64)> = pos
+                .iter()
+                .zip(&s)
+                .zip(act)
+                .filter(|((_, si), _)| **si >= from && **si < from + w)
+                .map(|((p, _), a)| ((*p - c).dot(dir), *a))
+                .collect();
+            g.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let third = g.len() / 3;
+            third > 0
+                && g.chunks(third).take(3).all(|part| {
+                    let m = part.iter().map(|x| x.1).sum::<f64>() / part.len() as f64;
+                    m - mean >= MIN_THIRD_SHARE * excess
+                })
+        };
         let mut best = (0.0, 0.0);
-        for &(sum, k, mid) in &bins {
+        for &(sum, k, start) in &bins {
             let bin_mean = sum / k.max(1) as f64;
             let significant = bin_mean - mean >= MIN_SIGNIFICANCE * sd / (k.max(1) as f64).sqrt();
             if k >= 10 && 2 * k >= fullest && significant {
                 let contrast = bin_mean / mean;
-                if contrast > best.0 {
-                    best = (contrast, mid);
+                if contrast > best.0 && along_whole_length(start, bin_mean - mean) {
+                    best = (contrast, start + 0.5 * w);
                 }
             }
         }
@@ -269,8 +297,8 @@ pub fn shear_band(pos: &[Vec2], rotation: &[f64], size: f64) -> Option<ShearBand
     };
     // inclined directions only: a horizontal or vertical line is no shear band of a
     // compression test (and the layers along the platens and the sides would pass for one)
-    let scan: Vec<(f64, f64, f64)> = (-85..=-10)
-        .chain(10..=85)
+    let scan: Vec<(f64, f64, f64)> = (-80..=-20)
+        .chain(20..=80)
         .map(|d| {
             let t = (d as f64).to_radians();
             let (k, off) = best_at(t);
@@ -406,14 +434,14 @@ mod tests {
         // under compression a falling band turns its particles clockwise, a rising one
         // counter-clockwise
         for (deg, turn, kind) in [(-55.0f64, -0.2, "a"), (50.0, 0.2, "b"), (-35.0, -0.1, "a")] {
-            let b = shear_band(&p, &bands(&p, &[(deg, turn)]), 1e-3).unwrap();
+            let b = shear_band(&p, &p, &bands(&p, &[(deg, turn)]), 1e-3).unwrap();
             assert_eq!(b.kind, kind, "{b:?}");
             assert!((b.angle_deg - deg).abs() <= 3.0, "{b:?}");
             assert!((b.thickness - 6e-3).abs() < 3e-3, "{b:?}");
             assert!(b.second_angle_deg.is_none(), "{b:?}");
         }
         // two crossing bands, each turning its own way
-        let b = shear_band(&p, &bands(&p, &[(-55.0, -0.2), (55.0, 0.2)]), 1e-3).unwrap();
+        let b = shear_band(&p, &p, &bands(&p, &[(-55.0, -0.2), (55.0, 0.2)]), 1e-3).unwrap();
         assert_eq!(b.kind, "X", "{b:?}");
         let second = b.second_angle_deg.unwrap();
         assert!((b.angle_deg.abs() - 55.0).abs() <= 3.0, "{b:?}");
@@ -421,21 +449,55 @@ mod tests {
         assert!(b.angle_deg * second < 0.0, "{b:?}");
         // a falling line of particles that turn counter-clockwise beside a rising band is
         // not the rising band's conjugate (it does not shear that way): one band, type b
-        let b = shear_band(&p, &bands(&p, &[(55.0, 0.2), (-55.0, 0.2)]), 1e-3).unwrap();
+        let b = shear_band(&p, &p, &bands(&p, &[(55.0, 0.2), (-55.0, 0.2)]), 1e-3).unwrap();
         assert_eq!(b.kind, "b", "{b:?}");
         assert!((b.angle_deg - 55.0).abs() <= 3.0, "{b:?}");
         // no band in a uniform rotation
-        assert!(shear_band(&p, &vec![0.1; p.len()], 1e-3).is_none());
+        assert!(shear_band(&p, &p, &vec![0.1; p.len()], 1e-3).is_none());
         // grains rolling along the bottom platen are no band (without the boundary layer
-        // left out, a layer like this one came out as a band at 11°)
+        // left out, a layer like this one came out as a band at −11°)
         let layer: Vec<f64> = p
             .iter()
             .map(|q| if q.y < 2.5e-3 { -0.3 } else { 0.0 })
             .collect();
-        assert!(shear_band(&p, &layer, 1e-3).is_none());
+        assert!(shear_band(&p, &p, &layer, 1e-3).is_none());
+        // nor a layer thicker than the one left out (3.5 d̄ here, 6 d̄ below): its active
+        // grains sit at one end of every inclined bin
+        for depth in [3.5e-3, 6e-3] {
+            let layer: Vec<f64> = p
+                .iter()
+                .map(|q| if q.y < depth { -0.3 } else { 0.0 })
+                .collect();
+            let b = shear_band(&p, &p, &layer, 1e-3);
+            assert!(b.is_none(), "a {depth} m layer: {b:?}");
+        }
+        // nor the grains rolling along the sides of a specimen that has bulged: the layer left
+        // out is the one at the start of shearing (a barrel 5 mm wider each side at mid-height)
+        let bulged: Vec<Vec2> = p
+            .iter()
+            .map(|q| {
+                let bulge = 5e-3 * (std::f64::consts::PI * q.y / 0.08).sin();
+                Vec2::new(q.x + bulge * (q.x - 0.02) / 0.02, q.y)
+            })
+            .collect();
+        let rolling: Vec<f64> = p
+            .iter()
+            .map(|q| match q.x {
+                x if x < 2.5e-3 => 0.3,
+                x if x > 0.0365 => -0.3,
+                _ => 0.0,
+            })
+            .collect();
+        let b = shear_band(&bulged, &p, &rolling, 1e-3);
+        assert!(b.is_none(), "{b:?}");
+        // … while a band through a bulged specimen is still found
+        let b = shear_band(&bulged, &p, &bands(&p, &[(55.0, 0.2)]), 1e-3).unwrap();
+        assert_eq!(b.kind, "b", "{b:?}");
+        // start and now of different lengths: no estimate
+        assert!(shear_band(&p, &p[1..], &layer, 1e-3).is_none());
         // a rising band whose grains turn clockwise is not sheared as a compression band
         // rises: it is not reported as one
-        let b = shear_band(&p, &bands(&p, &[(50.0, -0.2)]), 1e-3);
+        let b = shear_band(&p, &p, &bands(&p, &[(50.0, -0.2)]), 1e-3);
         assert!(
             b.as_ref()
                 .is_none_or(|b| !(b.kind == "b" && (b.angle_deg - 50.0).abs() < 10.0)),
@@ -460,15 +522,15 @@ mod tests {
         // noise alone: nothing stands out
         let quiet: Vec<f64> = z.iter().map(|v| 0.05 * v).collect();
         assert!(
-            shear_band(&p, &quiet, 1e-3).is_none(),
+            shear_band(&p, &p, &quiet, 1e-3).is_none(),
             "{:?}",
-            shear_band(&p, &quiet, 1e-3)
+            shear_band(&p, &p, &quiet, 1e-3)
         );
         // a 6 mm band turning by 1.5 × the noise's amplitude on top of it
         for (deg, turn, kind) in [(55.0f64, 0.075, "b"), (-60.0, -0.075, "a")] {
             let mut rot = bands(&p, &[(deg, turn)]);
             rot.iter_mut().zip(&quiet).for_each(|(r, q)| *r += q);
-            let b = shear_band(&p, &rot, 1e-3).unwrap();
+            let b = shear_band(&p, &p, &rot, 1e-3).unwrap();
             assert_eq!(b.kind, kind, "{b:?}");
             assert!((b.angle_deg - deg).abs() <= 4.0, "{b:?}");
             assert!((b.thickness - 6e-3).abs() < 2.5e-3, "{b:?}");
