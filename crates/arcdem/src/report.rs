@@ -367,6 +367,8 @@ pub struct ShearBandSummary {
     pub contrast: f64,
     pub kind: String,
     pub second_angle_deg: Option<f64>,
+    pub other_slope_contrast: f64,
+    pub other_slope_angle_deg: Option<f64>,
 }
 
 impl From<arcdem_core::measure::fields::ShearBand> for ShearBandSummary {
@@ -377,6 +379,8 @@ impl From<arcdem_core::measure::fields::ShearBand> for ShearBandSummary {
             contrast: s.contrast,
             kind: s.kind,
             second_angle_deg: s.second_angle_deg,
+            other_slope_contrast: s.other_slope_contrast,
+            other_slope_angle_deg: s.other_slope_angle_deg,
         }
     }
 }

@@ -164,7 +164,18 @@ pub struct ShearBand {
     pub kind: String,
     /// The second band's direction when the pattern is "X" (degrees).
     pub second_angle_deg: Option<f64>,
+    /// The strongest band of the other slope (more than 30° away), whether or not it makes an
+    /// "X": its contrast (0 when no bin of that slope passes the significance and
+    /// whole-length tests) and its direction (degrees; None when the contrast is 0). The
+    /// pattern is "X" when `other_slope_contrast` ≥ [`X_PATTERN_SHARE`] × `contrast` and
+    /// ≥ [`MIN_CONTRAST`]: these two show a reader the margin of that decision.
+    pub other_slope_contrast: f64,
+    pub other_slope_angle_deg: Option<f64>,
 }
+
+/// A second band of the other slope with at least this share of the first's contrast makes
+/// the pattern "X".
+pub const X_PATTERN_SHARE: f64 = 0.7;
 
 /// The layer along the platens and the sides (in mean grain sizes) left out of the band
 /// estimate: grains there roll along the boundary and would pass for a band.
@@ -352,7 +363,7 @@ pub fn shear_band(pos: &[Vec2], pos0: &[Vec2], rotation: &[f64], size: f64) -> O
             x.1 * theta < 0.0 && d.min(std::f64::consts::PI - d) > 30f64.to_radians()
         })
         .fold((0.0, 0.0, 0.0), |b, x| if x.0 > b.0 { x } else { b });
-    let x_pattern = second.0 >= 0.7 * contrast && second.0 >= MIN_CONTRAST;
+    let x_pattern = second.0 >= X_PATTERN_SHARE * contrast && second.0 >= MIN_CONTRAST;
     let kind = if x_pattern {
         "X"
     } else if theta < 0.0 {
@@ -366,6 +377,8 @@ pub fn shear_band(pos: &[Vec2], pos0: &[Vec2], rotation: &[f64], size: f64) -> O
         contrast,
         kind: kind.to_string(),
         second_angle_deg: x_pattern.then(|| second.1.to_degrees()),
+        other_slope_contrast: second.0,
+        other_slope_angle_deg: (second.0 > 0.0).then(|| second.1.to_degrees()),
     })
 }
 
@@ -439,6 +452,9 @@ mod tests {
             assert!((b.angle_deg - deg).abs() <= 3.0, "{b:?}");
             assert!((b.thickness - 6e-3).abs() < 3e-3, "{b:?}");
             assert!(b.second_angle_deg.is_none(), "{b:?}");
+            // nothing turns in the other slope's sense: no candidate of that slope
+            assert_eq!(b.other_slope_contrast, 0.0, "{b:?}");
+            assert!(b.other_slope_angle_deg.is_none(), "{b:?}");
         }
         // two crossing bands, each turning its own way
         let b = shear_band(&p, &p, &bands(&p, &[(-55.0, -0.2), (55.0, 0.2)]), 1e-3).unwrap();
@@ -447,6 +463,12 @@ mod tests {
         assert!((b.angle_deg.abs() - 55.0).abs() <= 3.0, "{b:?}");
         assert!((second.abs() - 55.0).abs() <= 3.0, "{b:?}");
         assert!(b.angle_deg * second < 0.0, "{b:?}");
+        // the other slope's candidate is the X's second band, at or above the share
+        assert_eq!(b.other_slope_angle_deg, Some(second), "{b:?}");
+        assert!(
+            b.other_slope_contrast >= X_PATTERN_SHARE * b.contrast,
+            "{b:?}"
+        );
         // a falling line of particles that turn counter-clockwise beside a rising band is
         // not the rising band's conjugate (it does not shear that way): one band, type b
         let b = shear_band(&p, &p, &bands(&p, &[(55.0, 0.2), (-55.0, 0.2)]), 1e-3).unwrap();
