@@ -146,6 +146,10 @@ pub struct Summary {
     /// (max − min)/mean of q = σ1 − σ3, and the mean of q_mid / ½(q_up + q_bottom).
     pub mask_nonuniformity: Option<f64>,
     pub mask_mid_over_ends: Option<f64>,
+    /// The same two on the stress ratio σ1/σ3, the quantity of the paper's Figures 15–16:
+    /// the mean of (max − min)/mean of σ1/σ3, and of R_mid / ½(R_up + R_bottom).
+    pub mask_nonuniformity_ratio: Option<f64>,
+    pub mask_mid_over_ends_ratio: Option<f64>,
     /// What went wrong with a mask (a rattling vertex, a polygon that crossed itself).
     pub mask_warnings: Vec<String>,
     /// The shear band estimated from the particles' rotations at the end (null: none found).
@@ -189,6 +193,8 @@ impl Summary {
                 .map(|w| w.peak_friction_angle_smoothed_deg),
             mask_nonuniformity: ms.nonuniformity,
             mask_mid_over_ends: ms.mid_over_ends,
+            mask_nonuniformity_ratio: ms.nonuniformity_ratio,
+            mask_mid_over_ends_ratio: ms.mid_over_ends_ratio,
             mask_warnings: ms.warnings.clone(),
             shear_band: {
                 let p = &world.particles;
@@ -512,6 +518,8 @@ struct MaskStats {
     per_mask: std::collections::BTreeMap<String, MaskSummary>,
     nonuniformity: Option<f64>,
     mid_over_ends: Option<f64>,
+    nonuniformity_ratio: Option<f64>,
+    mid_over_ends_ratio: Option<f64>,
     warnings: Vec<String>,
 }
 
@@ -586,8 +594,11 @@ fn mask_stats(b: &Biaxial) -> MaskStats {
     // q = σ1 − σ3 in up, mid and bottom over the records past 0.5 % of axial strain
     let idx = |n: &str| b.masks.iter().position(|m| m.name == n);
     let (mut nonuni, mut mid_ends) = (None, None);
+    // the same on σ1/σ3 (records where the three ratios are finite)
+    let (mut nonuni_r, mut mid_ends_r) = (None, None);
     if let (Some(u), Some(mi), Some(bo)) = (idx("up"), idx("mid"), idx("bottom")) {
         let (mut a, mut c, mut n) = (0.0, 0.0, 0usize);
+        let (mut ar, mut cr, mut nr) = (0.0, 0.0, 0usize);
         for r in recs.iter().filter(|r| r.axial_strain >= 0.005) {
             let q = |k: usize| r.measures[k].principal[0] - r.measures[k].principal[1];
             let (qu, qm, qb) = (q(u), q(mi), q(bo));
@@ -595,16 +606,30 @@ fn mask_stats(b: &Biaxial) -> MaskStats {
             a += (qu.max(qm).max(qb) - qu.min(qm).min(qb)) / mean;
             c += qm / (0.5 * (qu + qb));
             n += 1;
+            let ratio = |k: usize| r.measures[k].stress_ratio;
+            let (ru, rm, rb) = (ratio(u), ratio(mi), ratio(bo));
+            if ru.is_finite() && rm.is_finite() && rb.is_finite() {
+                let mean = (ru + rm + rb) / 3.0;
+                ar += (ru.max(rm).max(rb) - ru.min(rm).min(rb)) / mean;
+                cr += rm / (0.5 * (ru + rb));
+                nr += 1;
+            }
         }
         if n > 0 {
             nonuni = Some(a / n as f64);
             mid_ends = Some(c / n as f64);
+        }
+        if nr > 0 {
+            nonuni_r = Some(ar / nr as f64);
+            mid_ends_r = Some(cr / nr as f64);
         }
     }
     MaskStats {
         per_mask,
         nonuniformity: nonuni,
         mid_over_ends: mid_ends,
+        nonuniformity_ratio: nonuni_r,
+        mid_over_ends_ratio: mid_ends_r,
         warnings,
     }
 }

@@ -274,6 +274,57 @@ fn run_writes_every_output_with_its_columns_and_keys() {
         4 * s["records"].as_u64().unwrap(),
         "a masks.csv row per record and mask"
     );
+    // the non-uniformity keys recomputed from masks.csv (docs/outputs.md): on q = σ1 − σ3
+    // and on σ1/σ3, over the records past ε1 = 0.5 %
+    {
+        let col = |name: &str| MASK_COLUMNS.split(',').position(|c| c == name).unwrap();
+        let (ce, cm, c1, c3, cr) = (
+            col("axial_strain"),
+            col("mask"),
+            col("sigma1_kpa"),
+            col("sigma3_kpa"),
+            col("stress_ratio"),
+        );
+        let mut at: std::collections::BTreeMap<String, [Option<(f64, f64)>; 3]> =
+            Default::default();
+        for line in masks.lines().skip(1) {
+            let v: Vec<&str> = line.split(',').collect();
+            let k = match v[cm] {
+                "up" => 0,
+                "mid" => 1,
+                "bottom" => 2,
+                _ => continue,
+            };
+            let f = |c: usize| v[c].parse::<f64>().unwrap();
+            if f(ce) >= 0.005 {
+                at.entry(v[ce].to_string()).or_default()[k] = Some((f(c1) - f(c3), f(cr)));
+            }
+        }
+        let (mut q, mut r, mut qm, mut rm) = (0.0, 0.0, 0.0, 0.0);
+        for m in at.values() {
+            let [u, mi, b] = m.map(|x| x.unwrap());
+            let spread =
+                |a: f64, b: f64, c: f64| (a.max(b).max(c) - a.min(b).min(c)) / ((a + b + c) / 3.0);
+            q += spread(u.0, mi.0, b.0);
+            r += spread(u.1, mi.1, b.1);
+            qm += mi.0 / (0.5 * (u.0 + b.0));
+            rm += mi.1 / (0.5 * (u.1 + b.1));
+        }
+        let n = at.len() as f64;
+        assert!(n > 0.0, "no mask records past 0.5 %");
+        for (key, value) in [
+            ("mask_nonuniformity", q / n),
+            ("mask_nonuniformity_ratio", r / n),
+            ("mask_mid_over_ends", qm / n),
+            ("mask_mid_over_ends_ratio", rm / n),
+        ] {
+            let got = s[key].as_f64().unwrap();
+            assert!(
+                (got - value).abs() < 2e-3,
+                "{key}: {got} against {value} from masks.csv"
+            );
+        }
+    }
     for f in [
         "specimen.png",
         "specimen_sizes.png",
@@ -381,6 +432,8 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "masks",
             "mask_nonuniformity",
             "mask_mid_over_ends",
+            "mask_nonuniformity_ratio",
+            "mask_mid_over_ends_ratio",
             "mask_warnings",
             "shear_band",
             "wall_time_s",
