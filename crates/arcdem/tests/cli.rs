@@ -278,7 +278,8 @@ fn run_writes_every_output_with_its_columns_and_keys() {
     // and on σ1/σ3, over the records past ε1 = 0.5 %
     {
         let col = |name: &str| MASK_COLUMNS.split(',').position(|c| c == name).unwrap();
-        let (ce, cm, c1, c3, cr) = (
+        let (cs, ce, cm, c1, c3, cr) = (
+            col("step"),
             col("axial_strain"),
             col("mask"),
             col("sigma1_kpa"),
@@ -297,30 +298,43 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             };
             let f = |c: usize| v[c].parse::<f64>().unwrap();
             if f(ce) >= 0.005 {
-                at.entry(v[ce].to_string()).or_default()[k] = Some((f(c1) - f(c3), f(cr)));
+                let slot = &mut at.entry(v[cs].to_string()).or_default()[k];
+                assert!(
+                    slot.is_none(),
+                    "masks.csv: two rows of mask {} at step {}",
+                    v[cm],
+                    v[cs]
+                );
+                *slot = Some((f(c1) - f(c3), f(cr)));
             }
         }
-        let (mut q, mut r, mut qm, mut rm) = (0.0, 0.0, 0.0, 0.0);
+        let (mut q, mut r, mut qm, mut rm, mut nr) = (0.0, 0.0, 0.0, 0.0, 0usize);
         for m in at.values() {
             let [u, mi, b] = m.map(|x| x.unwrap());
             let spread =
                 |a: f64, b: f64, c: f64| (a.max(b).max(c) - a.min(b).min(c)) / ((a + b + c) / 3.0);
             q += spread(u.0, mi.0, b.0);
-            r += spread(u.1, mi.1, b.1);
             qm += mi.0 / (0.5 * (u.0 + b.0));
-            rm += mi.1 / (0.5 * (u.1 + b.1));
+            // the ratio measures leave out records with a ratio that is not finite
+            if u.1.is_finite() && mi.1.is_finite() && b.1.is_finite() {
+                r += spread(u.1, mi.1, b.1);
+                rm += mi.1 / (0.5 * (u.1 + b.1));
+                nr += 1;
+            }
         }
         let n = at.len() as f64;
-        assert!(n > 0.0, "no mask records past 0.5 %");
+        assert!(n > 0.0 && nr > 0, "no mask records past 0.5 %");
+        let nr = nr as f64;
+        // masks.csv rounds σ to 0.1 Pa and σ1/σ3 to 1e-5: the means agree to about 1e-5
         for (key, value) in [
             ("mask_nonuniformity", q / n),
-            ("mask_nonuniformity_ratio", r / n),
+            ("mask_nonuniformity_ratio", r / nr),
             ("mask_mid_over_ends", qm / n),
-            ("mask_mid_over_ends_ratio", rm / n),
+            ("mask_mid_over_ends_ratio", rm / nr),
         ] {
             let got = s[key].as_f64().unwrap();
             assert!(
-                (got - value).abs() < 2e-3,
+                (got - value).abs() < 1e-4 * value.abs().max(1.0),
                 "{key}: {got} against {value} from masks.csv"
             );
         }
@@ -568,6 +582,28 @@ fn band_estimates_a_saved_field_and_refuses_a_bad_one() {
         );
         let th = b["thickness_mm"].as_f64().unwrap();
         assert!((4.0..=16.0).contains(&th), "{b}");
+        // the object summary.json holds as shear_band (docs/outputs.md), key for key
+        assert_keys(
+            &b,
+            &[
+                "angle_deg",
+                "thickness_mm",
+                "contrast",
+                "kind",
+                "second_angle_deg",
+                "other_slope_contrast",
+                "other_slope_angle_deg",
+            ],
+            "arcdem band",
+        );
+        // a "b" has no second band, and its other slope's candidate is short of an X
+        assert!(b["second_angle_deg"].is_null(), "{b}");
+        let (c, o) = (
+            b["contrast"].as_f64().unwrap(),
+            b["other_slope_contrast"].as_f64().unwrap(),
+        );
+        assert!(o < 0.7 * c || o < 1.25, "{b}");
+        assert_eq!(b["other_slope_angle_deg"].is_null(), o == 0.0, "{b}");
     }
     // bad files and sizes, each refused with a message that says what is wrong
     let bad = |name: &str, text: &str, extra: &[&str], says: &str| {

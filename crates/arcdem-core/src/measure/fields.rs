@@ -168,8 +168,11 @@ pub struct ShearBand {
     /// "X": its contrast (0 when no bin of that slope passes the significance and
     /// whole-length tests) and its direction (degrees; None when the contrast is 0). The
     /// pattern is "X" when `other_slope_contrast` ≥ [`X_PATTERN_SHARE`] × `contrast` and
-    /// ≥ [`MIN_CONTRAST`]: these two show a reader the margin of that decision.
+    /// ≥ [`MIN_CONTRAST`]: these two show a reader the margin of that decision. Each slope's
+    /// contrast is over its own sense of rotation's mean, so the two compare how far each
+    /// band stands out of its own sense's background, not their strengths.
     pub other_slope_contrast: f64,
+    /// The direction of that candidate (degrees), None when `other_slope_contrast` is 0.
     pub other_slope_angle_deg: Option<f64>,
 }
 
@@ -474,6 +477,29 @@ mod tests {
         let b = shear_band(&p, &p, &bands(&p, &[(55.0, 0.2), (-55.0, 0.2)]), 1e-3).unwrap();
         assert_eq!(b.kind, "b", "{b:?}");
         assert!((b.angle_deg - 55.0).abs() <= 3.0, "{b:?}");
+        // a rising band beside a falling one that stands out of a clockwise background: a
+        // candidate of the other slope, but short of the share an "X" needs (each slope's
+        // contrast is over its own sense's mean, so the falling band needs the background)
+        let rot: Vec<f64> = bands(&p, &[(-55.0, -0.04)])
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| if (i * 7919) % 10 < 3 { -0.04 } else { r })
+            .zip(bands(&p, &[(55.0, 0.2)]))
+            .map(|(r, up)| if up > 0.0 { up } else { r })
+            .collect();
+        let b = shear_band(&p, &p, &rot, 1e-3).unwrap();
+        assert_eq!(b.kind, "b", "{b:?}");
+        assert!((b.angle_deg - 55.0).abs() <= 3.0, "{b:?}");
+        assert!(b.second_angle_deg.is_none(), "{b:?}");
+        assert!(
+            b.other_slope_contrast >= MIN_CONTRAST
+                && b.other_slope_contrast < X_PATTERN_SHARE * b.contrast,
+            "{b:?}"
+        );
+        assert!(
+            (b.other_slope_angle_deg.unwrap() + 55.0).abs() <= 5.0,
+            "{b:?}"
+        );
         // no band in a uniform rotation
         assert!(shear_band(&p, &p, &vec![0.1; p.len()], 1e-3).is_none());
         // grains rolling along the bottom platen are no band (without the boundary layer
