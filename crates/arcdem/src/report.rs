@@ -87,6 +87,14 @@ pub struct Summary {
     pub peak_stress_ratio_wall_smoothed: f64,
     pub peak_friction_angle_wall_smoothed_deg: f64,
     pub axial_strain_at_smoothed_peak_wall: Option<f64>,
+    /// The smoothed peak with σ1 from one platen alone (its normal stress over σ3): the
+    /// top's and the bottom's differ by the laterals' friction on the specimen (under Rigid A
+    /// the laterals rise with the bottom platen and carry part of the axial load up to the
+    /// top one); `peak_stress_ratio_wall_smoothed` uses their mean.
+    pub peak_stress_ratio_top_smoothed: f64,
+    pub peak_friction_angle_top_smoothed_deg: f64,
+    pub peak_stress_ratio_bottom_smoothed: f64,
+    pub peak_friction_angle_bottom_smoothed_deg: f64,
     pub smoothing_window_strain: f64,
     pub mean_damping_power_ratio: f64,
     pub residual_stress_ratio_wall: f64,
@@ -180,6 +188,15 @@ impl Summary {
         let (ks, rs) = s.smoothed_peak.unwrap_or((0, f64::NAN));
         let rec = &b.records;
         let last = rec.last();
+        // the smoothed peak of one platen's stress over σ3 (records after the first)
+        let platen_peak = |w: usize| {
+            let tail = rec.get(1..).unwrap_or(&[]);
+            let strain: Vec<f64> = tail.iter().map(|x| x.axial_strain).collect();
+            let ratio: Vec<f64> = tail.iter().map(|x| x.wall_stress[w] / x.sigma3).collect();
+            arcdem_core::measure::curve::running_mean_peak(&strain, &ratio, SMOOTHING_WINDOW_STRAIN)
+                .map_or(f64::NAN, |p| p.1)
+        };
+        let (top, bottom) = (platen_peak(1), platen_peak(0));
         let max_i = s.max_inertial_number;
         let quasi = max_i < QUASI_STATIC_INERTIAL_NUMBER;
         let hold = b.hold.as_ref();
@@ -217,6 +234,10 @@ impl Summary {
             peak_stress_ratio_wall_smoothed: rs,
             peak_friction_angle_wall_smoothed_deg: friction_angle(rs).to_degrees(),
             axial_strain_at_smoothed_peak_wall: rec.get(ks).map(|x| x.axial_strain),
+            peak_stress_ratio_top_smoothed: top,
+            peak_friction_angle_top_smoothed_deg: friction_angle(top).to_degrees(),
+            peak_stress_ratio_bottom_smoothed: bottom,
+            peak_friction_angle_bottom_smoothed_deg: friction_angle(bottom).to_degrees(),
             smoothing_window_strain: SMOOTHING_WINDOW_STRAIN,
             mean_damping_power_ratio: s.mean_damping_power_ratio,
             residual_stress_ratio_wall: s.residual_stress_ratio,

@@ -393,6 +393,10 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "peak_stress_ratio_wall_smoothed",
             "peak_friction_angle_wall_smoothed_deg",
             "axial_strain_at_smoothed_peak_wall",
+            "peak_stress_ratio_top_smoothed",
+            "peak_friction_angle_top_smoothed_deg",
+            "peak_stress_ratio_bottom_smoothed",
+            "peak_friction_angle_bottom_smoothed_deg",
             "smoothing_window_strain",
             "mean_damping_power_ratio",
             "residual_stress_ratio_wall",
@@ -476,6 +480,35 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             <= s["peak_stress_ratio_wall"].as_f64().unwrap()
     );
     assert_eq!(s["boundary"], "rigid_a");
+    // one platen at a time: under Rigid A the laterals rise with the bottom platen and their
+    // friction carries part of the axial load up to the top one, so the top reads more; the
+    // running mean of the two platens' mean peaks below the mean of their peaks
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(
+        f("peak_stress_ratio_top_smoothed") > f("peak_stress_ratio_bottom_smoothed"),
+        "Rigid A: the top platen reads less than the bottom"
+    );
+    assert!(
+        f("peak_stress_ratio_wall_smoothed")
+            <= 0.5 * (f("peak_stress_ratio_top_smoothed") + f("peak_stress_ratio_bottom_smoothed"))
+                + 1e-12
+    );
+    for (ratio, angle) in [
+        (
+            "peak_stress_ratio_top_smoothed",
+            "peak_friction_angle_top_smoothed_deg",
+        ),
+        (
+            "peak_stress_ratio_bottom_smoothed",
+            "peak_friction_angle_bottom_smoothed_deg",
+        ),
+    ] {
+        let phi = f(angle).to_radians();
+        assert!(
+            (phi.sin() - (f(ratio) - 1.0) / (f(ratio) + 1.0)).abs() < 1e-9,
+            "{angle}"
+        );
+    }
     assert_eq!(s["max_axial_strain"], 0.02);
     assert!(s["quasi_static"].is_boolean());
     assert_keys(

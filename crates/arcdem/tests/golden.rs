@@ -138,7 +138,7 @@ fn exact_values_are_unchanged() {
         ),
         (
             "summary.json FNV-1a (but wall_time_s)",
-            "0x47d029a7d90428fa",
+            "0x155979bd658ee6be",
             format!("{:#018x}", fnv1a64(summary_text.as_bytes())),
         ),
     ];
