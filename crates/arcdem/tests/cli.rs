@@ -777,6 +777,47 @@ fn resume_refuses_a_new_void_ratio_for_a_saved_specimen() {
     );
 }
 
+/// A saved specimen is sheared at the config's time step (run.time_step_safety × the law's
+/// critical step), not the one it was consolidated with: the safety was ignored before.
+#[test]
+fn a_saved_specimen_is_sheared_at_the_configs_time_step() {
+    let dir = root().join("other-safety");
+    let out = arcdem()
+        .args(tiny(&["run", "--quiet", "--set", specimen_gz()]))
+        .args([
+            "--set",
+            "run.time_step_safety=0.125",
+            "--set",
+            "test.max_axial_strain=0.002",
+            "--set",
+            "test.ramp_strain=0.001",
+            "--set",
+            "localisation.strains=[0.002]",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let s = json(dir.join("summary.json"));
+    let (dt, dt_full) = (
+        s["time_step_s"].as_f64().unwrap(),
+        full().summary["time_step_s"].as_f64().unwrap(),
+    );
+    // the full run's specimen stage stepped at the config's safety (the preset's 0.25)
+    let safety = |d: &std::path::Path| {
+        let cfg: toml::Value =
+            toml::from_str(&std::fs::read_to_string(d.join("config.toml")).unwrap()).unwrap();
+        cfg["run"]["time_step_safety"].as_float().unwrap()
+    };
+    let (b, b_full) = (safety(&dir), safety(&full().dir));
+    assert_eq!(b, 0.125);
+    assert!(
+        (dt / dt_full - b / b_full).abs() < 1e-12,
+        "Δt {dt} at safety {b} against {dt_full} at {b_full}"
+    );
+}
+
 /// A specimen consolidated at one σ3 is not sheared under another.
 #[test]
 fn a_saved_specimen_is_not_sheared_under_another_pressure() {

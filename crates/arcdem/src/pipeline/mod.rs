@@ -453,15 +453,20 @@ impl Pipeline {
                 self.law
             );
         }
-        Ok((saved.world()?, saved.info))
+        // the time step is the run's, not the file's: run.time_step_safety × the law's
+        // critical step, as the specimen stage sets it (the same bits for the same safety;
+        // before 2026-12-20 the file's step was kept and run.time_step_safety was ignored)
+        let mut world = saved.world()?;
+        world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&self.law)?;
+        Ok((world, saved.info))
     }
 
     /// Load a saved specimen, refusing one that the config would half use.
     fn load_specimen(&self, path: &Path) -> Result<(World, SpecimenInfo)> {
         let saved: SavedWorld<SpecimenInfo> = SavedWorld::load(path, "arcdem-specimen")?;
         self.check_mix(path, "specimen", &saved.mix)?;
-        // a loaded specimen keeps the law (and time step) it was consolidated with: a
-        // different [contact.law] in the config would be ignored silently, so refuse it
+        // a loaded specimen keeps the law it was consolidated with: a different
+        // [contact.law] in the config would be ignored silently, so refuse it
         if saved.law != self.law {
             bail!(
                 "{}: this specimen was consolidated with the contact law {:?}, but [contact.law] says {:?}; a saved specimen keeps its own law, so make [contact.law] match the file or make a new specimen",
@@ -482,7 +487,12 @@ impl Pipeline {
                 path.display()
             );
         }
-        Ok((saved.world()?, saved.info))
+        // the time step is the run's, not the file's: run.time_step_safety × the law's
+        // critical step, as the specimen stage sets it (the same bits for the same safety;
+        // before 2026-12-20 the file's step was kept and run.time_step_safety was ignored)
+        let mut world = saved.world()?;
+        world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&self.law)?;
+        Ok((world, saved.info))
     }
 
     /// A saved pack or specimen keeps its own grains, while the shear takes the mean size (of
