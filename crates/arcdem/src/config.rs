@@ -22,12 +22,13 @@ pub fn preset(name: &str) -> Result<&'static str> {
 }
 
 /// Keys that a config file may leave out (they have a default); `--set` may add them.
-pub const OPTIONAL_KEYS: [&str; 8] = [
+pub const OPTIONAL_KEYS: [&str; 9] = [
     "run.vtk_interval_strain",
     "pack.friction_deg",
     "pack.stiffening_time_s",
     "test.ramp_strain",
     "test.local_damping",
+    "test.time_step_safety",
     "test.membrane_probe_ratio",
     "test.membrane_interval_steps",
     "test.membrane_hold_max_time_s",
@@ -323,6 +324,10 @@ pub struct TestConfig {
     /// (docs/experiments/2026-12-14-shear-damping.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub local_damping: Option<f64>,
+    /// Time-step safety β while shearing, Δt = β Δt_crit (omitted: `run.time_step_safety`,
+    /// which the pack and the specimen stages use; docs/experiments/2026-12-20-time-step.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step_safety: Option<f64>,
     /// Flexible boundary: the probe radius of the membrane's α-shape over the smallest grain's
     /// half-width (in (0, 1): a gap the smallest grain fits through lets the probe in).
     #[serde(default = "default_membrane_probe_ratio")]
@@ -625,6 +630,11 @@ impl Config {
         }
         if let Some(a) = t.local_damping {
             fraction("test.local_damping", a)?;
+        }
+        if let Some(b) = t.time_step_safety {
+            if !(b > 0.0 && b <= 1.0) {
+                bail!("test.time_step_safety must lie in (0, 1], got {b}");
+            }
         }
         if !(t.membrane_probe_ratio > 0.0 && t.membrane_probe_ratio < 1.0) {
             bail!(

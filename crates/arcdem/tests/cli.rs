@@ -816,6 +816,40 @@ fn a_saved_specimen_is_sheared_at_the_configs_time_step() {
         (dt / dt_full - b / b_full).abs() < 1e-12,
         "Δt {dt} at safety {b} against {dt_full} at {b_full}"
     );
+    // test.time_step_safety sets the shear's step alone: a whole tiny pipeline whose pack and
+    // specimen step at run.time_step_safety and whose shear steps at 0.4
+    let dir = root().join("test-safety");
+    let out = arcdem()
+        .args(tiny(&["run", "--quiet"]))
+        .args([
+            "--set",
+            "test.time_step_safety=0.4",
+            "--set",
+            "test.max_axial_strain=0.002",
+            "--set",
+            "test.ramp_strain=0.001",
+            "--set",
+            "localisation.strains=[0.002]",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let shear = json(dir.join("summary.json"))["time_step_s"]
+        .as_f64()
+        .unwrap();
+    let spec = json(dir.join("specimen_summary.json"))["time_step_s"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (shear / spec - 0.4 / b_full).abs() < 1e-12,
+        "shear Δt {shear} against the specimen's {spec}"
+    );
+    assert!(
+        (spec - dt_full).abs() <= 1e-15 * dt_full,
+        "the specimen stage's step moved: {spec} against {dt_full}"
+    );
 }
 
 /// A specimen consolidated at one σ3 is not sheared under another.
@@ -1137,6 +1171,8 @@ fn bad_input_names_the_key() {
         ("test.max_axial_strain=0.9", "test.max_axial_strain"),
         ("test.ramp_strain=0.5", "test.ramp_strain"),
         ("test.local_damping=1.2", "test.local_damping"),
+        ("test.time_step_safety=1.5", "test.time_step_safety"),
+        ("test.time_step_safety=0", "test.time_step_safety"),
         ("specimen.nonsense=1", "specimen.nonsense"),
         ("particles.colour=3", "particles.colour"),
         ("contact.friction_deg=95", "contact.friction_deg"),

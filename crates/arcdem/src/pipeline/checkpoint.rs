@@ -209,6 +209,7 @@ pub fn resumable(point: ResumePoint, key: &str) -> bool {
         "test.axial_strain_rate",
         "test.ramp_strain",
         "test.local_damping",
+        "test.time_step_safety",
         "test.membrane_probe_ratio",
         "test.membrane_interval_steps",
         "test.membrane_hold_max_time_s",

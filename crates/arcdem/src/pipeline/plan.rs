@@ -90,7 +90,9 @@ impl Pipeline {
             writeln!(out, "total: roughly {}", duration(total))?;
             return Ok(out);
         }
-        let dt = c.run.time_step_safety * self.critical_dt(&self.law)?;
+        // the shear's step (test.time_step_safety, else the run's)
+        let dt = c.test.time_step_safety.unwrap_or(c.run.time_step_safety)
+            * self.critical_dt(&self.law)?;
         let (spec_particles, height) = match &start {
             Start::Specimen(_, info) => (info.particles as f64, si::mm(info.height_mm)),
             _ => {

@@ -215,8 +215,16 @@ impl Pipeline {
     ) -> Result<Outcome> {
         let biaxial = match resumed {
             Some(b) => b,
-            None => Biaxial::start(si::biaxial(&self.cfg, &self.mix)?, &mut world)
-                .map_err(|e| anyhow!("shearing could not start: {e}"))?,
+            None => {
+                // the shear's time step: test.time_step_safety × the law's critical step (the
+                // specimen's own step, the same bits, when the key is omitted); a resumed
+                // shear keeps its checkpoint's
+                let safety =
+                    (self.cfg.test.time_step_safety).unwrap_or(self.cfg.run.time_step_safety);
+                world.params.dt = safety * self.critical_dt(&self.law)?;
+                Biaxial::start(si::biaxial(&self.cfg, &self.mix)?, &mut world)
+                    .map_err(|e| anyhow!("shearing could not start: {e}"))?
+            }
         };
         // the pictures not yet drawn (a resumed shear has passed some)
         let now = if biaxial.start_time > 0.0 || !biaxial.records.is_empty() {
