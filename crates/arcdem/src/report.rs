@@ -88,9 +88,10 @@ pub struct Summary {
     pub peak_friction_angle_wall_smoothed_deg: f64,
     pub axial_strain_at_smoothed_peak_wall: Option<f64>,
     /// The smoothed peak with σ1 from one platen alone (its normal stress over σ3): the
-    /// top's and the bottom's differ by the laterals' friction on the specimen (under Rigid A
-    /// the laterals rise with the bottom platen and carry part of the axial load up to the
-    /// top one); `peak_stress_ratio_wall_smoothed` uses their mean.
+    /// top's and the bottom's differ by the laterals' vertical friction on the specimen
+    /// (under Rigid A the laterals rise with the bottom platen and their friction pushes the
+    /// specimen up, so the top platen carries the bottom's load plus that drag);
+    /// `peak_stress_ratio_wall_smoothed` uses their mean, as the paper defines σ1 (§2.3).
     pub peak_stress_ratio_top_smoothed: f64,
     pub peak_friction_angle_top_smoothed_deg: f64,
     pub peak_stress_ratio_bottom_smoothed: f64,

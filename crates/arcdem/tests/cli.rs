@@ -509,6 +509,49 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "{angle}"
         );
     }
+    // the platen peaks recomputed from history.csv: each platen's stress over the measured σ3,
+    // records after the first, the largest mean over a window of smoothing_window_strain
+    // centred on a record (docs/outputs.md)
+    {
+        let mut lines = history.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|c| *c == n).unwrap();
+        let (ce, ct, cb, c3) = (
+            col("axial_strain"),
+            col("sigma_top_kpa"),
+            col("sigma_bottom_kpa"),
+            col("sigma3_wall_kpa"),
+        );
+        let rows: Vec<Vec<f64>> = lines
+            .skip(1)
+            .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
+            .collect();
+        let half = 0.5 * f("smoothing_window_strain") + 1e-12;
+        let peak = |c: usize| {
+            rows.iter()
+                .map(|k| {
+                    let w: Vec<f64> = rows
+                        .iter()
+                        .filter(|j| (j[ce] - k[ce]).abs() <= half)
+                        .map(|j| j[c] / j[c3])
+                        .collect();
+                    w.iter().sum::<f64>() / w.len() as f64
+                })
+                .fold(f64::MIN, f64::max)
+        };
+        for (key, c) in [
+            ("peak_stress_ratio_top_smoothed", ct),
+            ("peak_stress_ratio_bottom_smoothed", cb),
+        ] {
+            let want = peak(c);
+            // history.csv rounds the stresses to 0.1 Pa
+            assert!(
+                (f(key) - want).abs() < 1e-5 * want,
+                "{key}: {} against {want} from history.csv",
+                f(key)
+            );
+        }
+    }
     assert_eq!(s["max_axial_strain"], 0.02);
     assert!(s["quasi_static"].is_boolean());
     assert_keys(
@@ -1371,6 +1414,31 @@ fn dry_run_plans_every_delta_of_the_paper_series_and_writes_nothing() {
         .unwrap();
     assert!(refused(&out, "a missing pack file").contains("pack.file"));
     assert!(!dir.exists(), "a refused run left {}", dir.display());
+    // test.time_step_safety changes the shear's Δt alone: the consolidation's stays at the
+    // run's safety (the presets' 0.25)
+    let dts = |extra: &[&str]| -> Vec<f64> {
+        let out = arcdem()
+            .args(["run", "--preset", "paper", "--dry-run"])
+            .args(extra)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert_ok(&out);
+        let plan = String::from_utf8_lossy(&out.stdout).into_owned();
+        plan.split("Δt = ")
+            .skip(1)
+            .map(|t| t.split_whitespace().next().unwrap().parse::<f64>().unwrap())
+            .collect()
+    };
+    let (base, faster) = (dts(&[]), dts(&["--set", "test.time_step_safety=0.4"]));
+    assert_eq!(base.len(), 2, "a consolidation and a shear line: {base:?}");
+    assert_eq!(faster.len(), 2, "{faster:?}");
+    assert_eq!(faster[0], base[0], "the consolidation's Δt moved");
+    assert!(
+        (faster[1] / base[1] - 0.4 / 0.25).abs() < 1e-3,
+        "the shear's Δt: {faster:?} against {base:?}"
+    );
 }
 
 /// A pack stopped in the middle of its stiffening at rest (issue 15) resumes to the same pack

@@ -453,12 +453,7 @@ impl Pipeline {
                 self.law
             );
         }
-        // the time step is the run's, not the file's: run.time_step_safety × the law's
-        // critical step, as the specimen stage sets it (the same bits for the same safety;
-        // before 2026-12-20 the file's step was kept and run.time_step_safety was ignored)
-        let mut world = saved.world()?;
-        world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&self.law)?;
-        Ok((world, saved.info))
+        Ok((saved.world()?, saved.info))
     }
 
     /// Load a saved specimen, refusing one that the config would half use.
@@ -487,9 +482,10 @@ impl Pipeline {
                 path.display()
             );
         }
-        // the time step is the run's, not the file's: run.time_step_safety × the law's
-        // critical step, as the specimen stage sets it (the same bits for the same safety;
-        // before 2026-12-20 the file's step was kept and run.time_step_safety was ignored)
+        // the time step is the config's, not the file's (before 2026-12-20 the file's was kept
+        // and run.time_step_safety ignored): run.time_step_safety × the law's critical step,
+        // the specimen stage's expression (the same bits at the same safety); a new shear then
+        // sets its own (test.time_step_safety, see stages.rs `shear`)
         let mut world = saved.world()?;
         world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&self.law)?;
         Ok((world, saved.info))

@@ -90,9 +90,11 @@ impl Pipeline {
             writeln!(out, "total: roughly {}", duration(total))?;
             return Ok(out);
         }
-        // the shear's step (test.time_step_safety, else the run's)
-        let dt = c.test.time_step_safety.unwrap_or(c.run.time_step_safety)
-            * self.critical_dt(&self.law)?;
+        // the consolidation's step (the run's) and the shear's (test.time_step_safety, else
+        // the run's)
+        let critical = self.critical_dt(&self.law)?;
+        let dt_specimen = c.run.time_step_safety * critical;
+        let dt = c.test.time_step_safety.unwrap_or(c.run.time_step_safety) * critical;
         let (spec_particles, height) = match &start {
             Start::Specimen(_, info) => (info.particles as f64, si::mm(info.height_mm)),
             _ => {
@@ -110,8 +112,8 @@ impl Pipeline {
                     c.specimen.target_void_ratio,
                     c.test.confining_pressure_kpa,
                     c.specimen.max_time_s,
-                    c.specimen.max_time_s / dt,
-                    dt
+                    c.specimen.max_time_s / dt_specimen,
+                    dt_specimen
                 )?;
                 (
                     t.width * t.height / (1.0 + c.specimen.target_void_ratio) / mean_area,
