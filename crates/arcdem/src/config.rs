@@ -442,6 +442,14 @@ impl Config {
         Self::from_value(value, origin)
     }
 
+    /// The time-step safety β of the shear: `test.time_step_safety`, else `run.time_step_safety`
+    /// (the pack's and the specimen's).
+    pub fn shear_time_step_safety(&self) -> f64 {
+        self.test
+            .time_step_safety
+            .unwrap_or(self.run.time_step_safety)
+    }
+
     pub fn validate(&self) -> Result<()> {
         if self.version != VERSION {
             bail!(

@@ -190,12 +190,16 @@ impl Summary {
         let rec = &b.records;
         let last = rec.last();
         // the smoothed peak of one platen's stress over σ3 (records after the first)
+        let tail = rec.get(1..).unwrap_or(&[]);
+        let tail_strain: Vec<f64> = tail.iter().map(|x| x.axial_strain).collect();
         let platen_peak = |w: usize| {
-            let tail = rec.get(1..).unwrap_or(&[]);
-            let strain: Vec<f64> = tail.iter().map(|x| x.axial_strain).collect();
             let ratio: Vec<f64> = tail.iter().map(|x| x.wall_stress[w] / x.sigma3).collect();
-            arcdem_core::measure::curve::running_mean_peak(&strain, &ratio, SMOOTHING_WINDOW_STRAIN)
-                .map_or(f64::NAN, |p| p.1)
+            arcdem_core::measure::curve::running_mean_peak(
+                &tail_strain,
+                &ratio,
+                SMOOTHING_WINDOW_STRAIN,
+            )
+            .map_or(f64::NAN, |p| p.1)
         };
         let (top, bottom) = (platen_peak(1), platen_peak(0));
         let max_i = s.max_inertial_number;
@@ -613,38 +617,25 @@ fn mask_stats(b: &Biaxial) -> MaskStats {
             },
         );
     }
-    // q = σ1 − σ3 in up, mid and bottom over the records past 0.5 % of axial strain
+    // q = σ1 − σ3 and σ1/σ3 in up, mid and bottom over the records past 0.5 % of axial strain
+    // (the ratio where the three are finite)
     let idx = |n: &str| b.masks.iter().position(|m| m.name == n);
     let (mut nonuni, mut mid_ends) = (None, None);
-    // the same on σ1/σ3 (records where the three ratios are finite)
     let (mut nonuni_r, mut mid_ends_r) = (None, None);
     if let (Some(u), Some(mi), Some(bo)) = (idx("up"), idx("mid"), idx("bottom")) {
-        let (mut a, mut c, mut n) = (0.0, 0.0, 0usize);
-        let (mut ar, mut cr, mut nr) = (0.0, 0.0, 0usize);
-        for r in recs.iter().filter(|r| r.axial_strain >= 0.005) {
-            let q = |k: usize| r.measures[k].principal[0] - r.measures[k].principal[1];
-            let (qu, qm, qb) = (q(u), q(mi), q(bo));
-            let mean = (qu + qm + qb) / 3.0;
-            a += (qu.max(qm).max(qb) - qu.min(qm).min(qb)) / mean;
-            c += qm / (0.5 * (qu + qb));
-            n += 1;
-            let ratio = |k: usize| r.measures[k].stress_ratio;
-            let (ru, rm, rb) = (ratio(u), ratio(mi), ratio(bo));
-            if ru.is_finite() && rm.is_finite() && rb.is_finite() {
-                let mean = (ru + rm + rb) / 3.0;
-                ar += (ru.max(rm).max(rb) - ru.min(rm).min(rb)) / mean;
-                cr += rm / (0.5 * (ru + rb));
-                nr += 1;
-            }
-        }
-        if n > 0 {
-            nonuni = Some(a / n as f64);
-            mid_ends = Some(c / n as f64);
-        }
-        if nr > 0 {
-            nonuni_r = Some(ar / nr as f64);
-            mid_ends_r = Some(cr / nr as f64);
-        }
+        let late = || recs.iter().filter(|r| r.axial_strain >= 0.005);
+        let q = |r: &arcdem_core::measure::mask::MaskRecord, k: usize| {
+            r.measures[k].principal[0] - r.measures[k].principal[1]
+        };
+        let ratio =
+            |r: &arcdem_core::measure::mask::MaskRecord, k: usize| r.measures[k].stress_ratio;
+        (nonuni, mid_ends) =
+            spread_and_mid_over_ends(late().map(|r| [q(r, u), q(r, mi), q(r, bo)]));
+        (nonuni_r, mid_ends_r) = spread_and_mid_over_ends(
+            late()
+                .map(|r| [ratio(r, u), ratio(r, mi), ratio(r, bo)])
+                .filter(|v| v.iter().all(|x| x.is_finite())),
+        );
     }
     MaskStats {
         per_mask,
@@ -653,6 +644,23 @@ fn mask_stats(b: &Biaxial) -> MaskStats {
         nonuniformity_ratio: nonuni_r,
         mid_over_ends_ratio: mid_ends_r,
         warnings,
+    }
+}
+
+/// Over (up, mid, bottom) triples of one quantity: the mean of (max − min)/mean and the mean of
+/// mid / ½(up + bottom); None for no triple.
+fn spread_and_mid_over_ends(triples: impl Iterator<Item = [f64; 3]>) -> (Option<f64>, Option<f64>) {
+    let (mut a, mut c, mut n) = (0.0, 0.0, 0usize);
+    for [u, m, b] in triples {
+        let mean = (u + m + b) / 3.0;
+        a += (u.max(m).max(b) - u.min(m).min(b)) / mean;
+        c += m / (0.5 * (u + b));
+        n += 1;
+    }
+    if n > 0 {
+        (Some(a / n as f64), Some(c / n as f64))
+    } else {
+        (None, None)
     }
 }
 

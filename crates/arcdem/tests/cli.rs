@@ -824,24 +824,35 @@ fn resume_refuses_a_new_void_ratio_for_a_saved_specimen() {
 /// critical step), not the one it was consolidated with: the safety was ignored before.
 #[test]
 fn a_saved_specimen_is_sheared_at_the_configs_time_step() {
-    let dir = root().join("other-safety");
-    let out = arcdem()
-        .args(tiny(&["run", "--quiet", "--set", specimen_gz()]))
-        .args([
-            "--set",
-            "run.time_step_safety=0.125",
-            "--set",
-            "test.max_axial_strain=0.002",
-            "--set",
-            "test.ramp_strain=0.001",
-            "--set",
-            "localisation.strains=[0.002]",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert_ok(&out);
+    // a tiny run sheared to 0.2 % into `name`, with `set` added
+    let short_run = |name: &str, start: &[&str], set: &str| {
+        let dir = root().join(name);
+        let mut args = vec!["run", "--quiet"];
+        args.extend(start);
+        let out = arcdem()
+            .args(tiny(&args))
+            .args([
+                "--set",
+                set,
+                "--set",
+                "test.max_axial_strain=0.002",
+                "--set",
+                "test.ramp_strain=0.001",
+                "--set",
+                "localisation.strains=[0.002]",
+                "--out",
+            ])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert_ok(&out);
+        dir
+    };
+    let dir = short_run(
+        "other-safety",
+        &["--set", specimen_gz()],
+        "run.time_step_safety=0.125",
+    );
     let s = json(dir.join("summary.json"));
     let (dt, dt_full) = (
         s["time_step_s"].as_f64().unwrap(),
@@ -861,24 +872,7 @@ fn a_saved_specimen_is_sheared_at_the_configs_time_step() {
     );
     // test.time_step_safety sets the shear's step alone: a whole tiny pipeline whose pack and
     // specimen step at run.time_step_safety and whose shear steps at 0.4
-    let dir = root().join("test-safety");
-    let out = arcdem()
-        .args(tiny(&["run", "--quiet"]))
-        .args([
-            "--set",
-            "test.time_step_safety=0.4",
-            "--set",
-            "test.max_axial_strain=0.002",
-            "--set",
-            "test.ramp_strain=0.001",
-            "--set",
-            "localisation.strains=[0.002]",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert_ok(&out);
+    let dir = short_run("test-safety", &[], "test.time_step_safety=0.4");
     let shear = json(dir.join("summary.json"))["time_step_s"]
         .as_f64()
         .unwrap();

@@ -482,13 +482,8 @@ impl Pipeline {
                 path.display()
             );
         }
-        // the time step is the config's, not the file's (before 2026-12-20 the file's was kept
-        // and run.time_step_safety ignored): run.time_step_safety × the law's critical step,
-        // the specimen stage's expression (the same bits at the same safety); a new shear then
-        // sets its own (test.time_step_safety, see stages.rs `shear`)
-        let mut world = saved.world()?;
-        world.params.dt = self.cfg.run.time_step_safety * self.critical_dt(&self.law)?;
-        Ok((world, saved.info))
+        // its time step is not kept: the shear sets the config's (stages.rs `shear`)
+        Ok((saved.world()?, saved.info))
     }
 
     /// A saved pack or specimen keeps its own grains, while the shear takes the mean size (of

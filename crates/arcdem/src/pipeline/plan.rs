@@ -94,7 +94,7 @@ impl Pipeline {
         // the run's)
         let critical = self.critical_dt(&self.law)?;
         let dt_specimen = c.run.time_step_safety * critical;
-        let dt = c.test.time_step_safety.unwrap_or(c.run.time_step_safety) * critical;
+        let dt = c.shear_time_step_safety() * critical;
         let (spec_particles, height) = match &start {
             Start::Specimen(_, info) => (info.particles as f64, si::mm(info.height_mm)),
             _ => {

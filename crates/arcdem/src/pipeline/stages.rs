@@ -216,12 +216,12 @@ impl Pipeline {
         let biaxial = match resumed {
             Some(b) => b,
             None => {
-                // the shear's time step: test.time_step_safety × the law's critical step (the
-                // specimen's own step, the same bits, when the key is omitted); a resumed
-                // shear keeps its checkpoint's
-                let safety =
-                    (self.cfg.test.time_step_safety).unwrap_or(self.cfg.run.time_step_safety);
-                world.params.dt = safety * self.critical_dt(&self.law)?;
+                // the shear's time step from the config, whatever step the specimen came with
+                // (a specimen.file kept its own before 2026-12-20, and run.time_step_safety was
+                // ignored): β × the law's critical step, the specimen stage's expression, so
+                // the same bits when β is the specimen's; a resumed shear keeps its checkpoint's
+                world.params.dt =
+                    self.cfg.shear_time_step_safety() * self.critical_dt(&self.law)?;
                 Biaxial::start(si::biaxial(&self.cfg, &self.mix)?, &mut world)
                     .map_err(|e| anyhow!("shearing could not start: {e}"))?
             }
