@@ -6,6 +6,7 @@
 //! taken per particle in a fixed order, so results do not depend on the thread count.
 
 use super::{World, MIN_CHUNK};
+use crate::contact::law::ContactLaw;
 use crate::math::Vec2;
 use rayon::prelude::*;
 
@@ -234,7 +235,21 @@ impl World {
         self.adjacency = adj;
     }
 
+    /// The narrow phase and the law for every candidate pair. The pass is compiled once per
+    /// law the code ships with a fast path for (the law's type known, its force inlined) and
+    /// once for any other law behind the trait object: the same operations, the same bits.
     pub(super) fn particle_contacts(&mut self) {
+        let law = std::sync::Arc::clone(&self.law);
+        if let Some(l) = law.as_linear() {
+            self.pair_pass(l);
+        } else if let Some(l) = law.as_overlap_area() {
+            self.pair_pass(l);
+        } else {
+            self.pair_pass(law.as_ref());
+        }
+    }
+
+    fn pair_pass<L: ContactLaw + ?Sized>(&mut self, law: &L) {
         let mut contacts = std::mem::take(&mut self.contacts);
         let mut history = std::mem::take(&mut self.history);
         let mut gaps = std::mem::take(&mut self.pair_gap);
@@ -245,7 +260,6 @@ impl World {
         let motion = &this.motion;
         let exhaustive = this.exhaustive;
         let pairs = &this.neighbours.pairs;
-        let law = this.law.as_ref();
         let disc_fast = !law.needs_area();
         // each pair writes its own record and history slot; the worst depth ratio is a max,
         // which does not depend on the order of reduction (ties go to the lower pair slot)

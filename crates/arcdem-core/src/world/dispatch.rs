@@ -13,12 +13,13 @@ impl World {
     /// One pair: geometry, relative motion, law (`touching`: the pair touched at the last step,
     /// a hint that changes the work, not the result). Returns (record, new history, depth ratio, a
     /// lower bound on the distance between the two bodies when they are apart, else 0).
-    pub(super) fn pair_contact(
+    #[inline]
+    pub(super) fn pair_contact<L: ContactLaw + ?Sized>(
         &self,
         a: usize,
         b: usize,
         hist: f64,
-        law: &dyn ContactLaw,
+        law: &L,
         disc_fast: bool,
         touching: bool,
     ) -> (ContactRecord, f64, f64, f64) {
@@ -29,18 +30,13 @@ impl World {
             return (ContactRecord::default(), 0.0, 0.0, 0.0);
         }
         let mut gap = 0.0;
-        let (sa, sb) = (
-            &self.shapes[p.shape[a] as usize],
-            &self.shapes[p.shape[b] as usize],
-        );
-        let geom: Option<ContactGeometry> = if sa.is_disc() && sb.is_disc() {
-            disc_disc(
-                p.pos[a],
-                sa.bounding_radius(),
-                p.pos[b],
-                sb.bounding_radius(),
-                !disc_fast,
-            )
+        // a disc's bounding radius is its radius (`bounding` is copied from the shape)
+        let both_discs = self.all_discs
+            || (self.any_discs
+                && self.shapes[p.shape[a] as usize].is_disc()
+                && self.shapes[p.shape[b] as usize].is_disc());
+        let geom: Option<ContactGeometry> = if both_discs {
+            disc_disc(p.pos[a], p.bounding[a], p.pos[b], p.bounding[b], !disc_fast)
         } else {
             let (result, separation) = polyarc_polyarc_near_gap(
                 self.arcs_of(a),

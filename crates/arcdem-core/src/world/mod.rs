@@ -127,7 +127,8 @@ pub struct World {
     pub neighbours: VerletList,
     /// Contact records aligned with `neighbours.pairs`.
     pub contacts: Vec<ContactRecord>,
-    law: Box<dyn ContactLaw>,
+    /// Shared so that the pair pass can hold it beside `&mut self` (see `particle_contacts`).
+    law: std::sync::Arc<dyn ContactLaw>,
     history: Vec<f64>,
     adjacency_start: Vec<u32>,
     adjacency: Vec<u32>,
@@ -158,6 +159,9 @@ pub struct World {
     /// Every shape is a disc: the world arcs are never read (disc–disc and disc–wall use the
     /// centre), so they are not placed. Fixed with the shapes, like `arc_stride`.
     all_discs: bool,
+    /// Some shape is a disc: without any, the pair pass never looks at the shapes (every
+    /// pair takes the polyarc path). Fixed with the shapes.
+    any_discs: bool,
     max_depth_ratio: (f64, usize),
     /// Contact geometries that failed so far (see [`World::geometry_failures`]).
     geometry_failures: u64,
@@ -171,6 +175,7 @@ impl World {
     pub fn new(shapes: Vec<Polyarc>, law: Box<dyn ContactLaw>, params: WorldParams) -> Self {
         let arc_stride = shapes.iter().map(|s| s.arcs().len()).max().unwrap_or(1);
         let all_discs = shapes.iter().all(Polyarc::is_disc);
+        let any_discs = shapes.iter().any(Polyarc::is_disc);
         World {
             particles: Particles::default(),
             shapes,
@@ -180,7 +185,7 @@ impl World {
             time: 0.0,
             step_index: 0,
             contacts: Vec::new(),
-            law,
+            law: law.into(),
             history: Vec::new(),
             adjacency_start: Vec::new(),
             adjacency: Vec::new(),
@@ -196,6 +201,7 @@ impl World {
             arcs: Vec::new(),
             arc_stride,
             all_discs,
+            any_discs,
             max_depth_ratio: (0.0, 0),
             geometry_failures: 0,
             failures_now: 0,
@@ -211,7 +217,7 @@ impl World {
     /// Replace the contact law (e.g. soft contacts during pluviation, the real ones afterwards).
     /// Tangential histories are kept.
     pub fn set_law(&mut self, law: Box<dyn ContactLaw>) {
-        self.law = law;
+        self.law = law.into();
     }
 
     /// With `true`, every step evaluates every candidate pair and every particle × wall slot:

@@ -52,9 +52,13 @@ impl ContactLaw for LinearSpringDashpot {
     fn name(&self) -> &'static str {
         "linear"
     }
+    fn as_linear(&self) -> Option<&LinearSpringDashpot> {
+        Some(self)
+    }
     fn needs_area(&self) -> bool {
         false
     }
+    #[inline]
     fn force(&self, g: &ContactGeometry, m: &PairMotion, history: f64) -> ContactForce {
         let fn_ = (self.normal_stiffness * g.depth - m.mass * self.normal_damping * m.vn).max(0.0);
         let damp = m.mass * self.tangential_damping * m.vt;

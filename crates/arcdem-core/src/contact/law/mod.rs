@@ -66,6 +66,16 @@ pub trait ContactLaw: Send + Sync + std::fmt::Debug {
     /// Normal tangent stiffness (N/m²) of two circular arcs of radii `r1`, `r2` (∞ for a wall)
     /// overlapping by `depth` (m): used for critical time-step estimates.
     fn stiffness_at(&self, depth: f64, r1: f64, r2: f64) -> f64;
+    /// This law as the linear spring–dashpot, if it is one: the world's pair pass then runs
+    /// with the law's type known at compile time (inlined, no virtual call per contact). The
+    /// same operations either way, so the same bits.
+    fn as_linear(&self) -> Option<&LinearSpringDashpot> {
+        None
+    }
+    /// This law as the overlap-area law, if it is one (see [`ContactLaw::as_linear`]).
+    fn as_overlap_area(&self) -> Option<&OverlapAreaLaw> {
+        None
+    }
 }
 
 /// Cundall–Strack friction: F_t ← F_t − k_t v_t Δt, then |F_t| ≤ μ F_n.
@@ -84,6 +94,7 @@ pub fn coulomb_spring(history: f64, kt: f64, motion: &PairMotion, normal: f64) -
 /// The common tail of the area-based laws: elastic normal force `elastic` with tangent
 /// stiffness `kn`, optional dashpot c_n = 2ζ√(m* k_n), no tension, Cundall–Strack friction with
 /// k_t = `tangential_ratio` × k_n.
+#[inline]
 pub fn elastic_force(
     elastic: f64,
     kn: f64,

@@ -48,6 +48,10 @@ impl ContactLaw for OverlapAreaLaw {
     fn name(&self) -> &'static str {
         "overlap_area"
     }
+    fn as_overlap_area(&self) -> Option<&OverlapAreaLaw> {
+        Some(self)
+    }
+    #[inline]
     fn force(&self, g: &ContactGeometry, m: &PairMotion, history: f64) -> ContactForce {
         let kn = self.area_stiffness * g.chord;
         elastic_force(
