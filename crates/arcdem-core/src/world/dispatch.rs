@@ -13,7 +13,6 @@ impl World {
     /// One pair: geometry, relative motion, law (`touching`: the pair touched at the last step,
     /// a hint that changes the work, not the result). Returns (record, new history, depth ratio, a
     /// lower bound on the distance between the two bodies when they are apart, else 0).
-    #[inline]
     pub(super) fn pair_contact<L: ContactLaw + ?Sized>(
         &self,
         a: usize,
