@@ -22,7 +22,7 @@ mod region;
 pub use disc_wall::disc_wall;
 pub use polyarc_polyarc::{
     disc_disc, polyarc_polyarc, polyarc_polyarc_near, polyarc_polyarc_near_checked,
-    polyarc_polyarc_near_gap,
+    polyarc_polyarc_near_gap, polyarc_polyarc_near_hinted, LensArcs,
 };
 pub use polyarc_wall::{polyarc_wall, polyarc_wall_checked};
 pub use region::{support, WorldArc};

@@ -144,10 +144,46 @@ pub fn polyarc_polyarc_near_gap(
     rb: f64,
     touching: bool,
 ) -> (Result<Option<ContactGeometry>, GeometryFailure>, f64) {
+    let (result, gap, _) = polyarc_polyarc_near_hinted(a, ca, ra, b, cb, rb, touching, None);
+    (result, gap)
+}
+
+/// The arcs (index in A, index in B) of a two-crossing lens: where the next step looks first.
+pub type LensArcs = Option<(u8, u8)>;
+
+/// [`polyarc_polyarc_near_gap`] with a hint of temporal coherence: `lens_arcs`, the arc pair
+/// whose two crossings made the contact at the last step. When that arc pair still makes a
+/// lens and [`certified_lens`] proves that no other arc pair can cross, the lens is the whole
+/// overlap and is returned without the masks and the loop over every arc pair — the same
+/// crossings, the same [`lens`] operations, so the same bits as the full path. Otherwise the
+/// full path runs. Also returns the arcs of the lens found, if the contact is one (the hint for
+/// the next step). The hint only changes the work: any value gives the same result.
+#[allow(clippy::too_many_arguments)]
+pub fn polyarc_polyarc_near_hinted(
+    a: &[WorldArc],
+    ca: Vec2,
+    ra: f64,
+    b: &[WorldArc],
+    cb: Vec2,
+    rb: f64,
+    touching: bool,
+    lens_arcs: LensArcs,
+) -> (
+    Result<Option<ContactGeometry>, GeometryFailure>,
+    f64,
+    LensArcs,
+) {
+    if let Some((i, j)) = lens_arcs {
+        if let Some(g) = certified_lens(a, b, i as usize, j as usize) {
+            return (Ok(Some(g)), 0.0, lens_arcs);
+        }
+    }
+    let mut found = None;
     let d = cb - ca;
     let n = d.norm();
     if n == 0.0 || a.len() > 64 || b.len() > 64 {
-        return (overlap(a, b, ALL_ARCS, ALL_ARCS), 0.0);
+        let result = overlap_with(a, b, ALL_ARCS, ALL_ARCS, true, &mut found);
+        return (result, 0.0, found);
     }
     let u = d / n;
     let (hi_a, lo_b) = if touching {
@@ -166,7 +202,7 @@ pub fn polyarc_polyarc_near_gap(
     } else {
         let (hi_a, lo_b) = (support(a, u), -support(b, -u));
         if hi_a < lo_b {
-            return (Ok(None), lo_b - hi_a);
+            return (Ok(None), lo_b - hi_a, None);
         }
         (hi_a, lo_b)
     };
@@ -183,12 +219,67 @@ pub fn polyarc_polyarc_near_gap(
         mask_b |= (keep as u64) << k;
     }
     if mask_a == 0 || mask_b == 0 {
-        return (Ok(None), separation_by_arcs(a, b, u));
+        return (Ok(None), separation_by_arcs(a, b, u), None);
     }
-    match overlap(a, b, mask_a, mask_b) {
-        Ok(None) => (Ok(None), separation_by_arcs(a, b, u)),
-        other => (other, 0.0),
+    match overlap_with(a, b, mask_a, mask_b, true, &mut found) {
+        Ok(None) => (Ok(None), separation_by_arcs(a, b, u), None),
+        other => (other, 0.0, found),
     }
+}
+
+/// The two-crossing lens of arcs `i` of A and `j` of B, when it is provably the whole overlap
+/// (docs/theory.md §1.4, "Temporal coherence"): the two arcs' circles cross at two points E
+/// and X that make a [`lens`] (one entering, one leaving, both pieces forward within arcs of
+/// span < π), and every other arc's circle misses the disc D on the chord EX as diameter
+/// (inflated by a relative 10⁻⁶ and 10⁻⁹ of the largest radius against round-off). Both pieces
+/// are minor arcs on the chord EX, so both lie in D (Thales); no other arc meets D, so the
+/// only points of ∂B on A's piece are E and X (two circles meet twice at most), and likewise
+/// for B's piece: A's piece lies in B and B's piece in A, the closed curve they form is the
+/// boundary of A ∩ B, and there are no other crossings. The full path would find exactly
+/// these two crossings (by the same [`arc_arc_crossings`] call) and hand them to the same
+/// [`lens`]. `None` whenever a condition fails (the caller then runs the full path).
+#[inline]
+fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<ContactGeometry> {
+    let (ai, bj) = (a.get(i)?, b.get(j)?);
+    let pi = std::f64::consts::PI;
+    if !(ai.span < pi && bj.span < pi) {
+        return None;
+    }
+    let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
+    arc_arc_crossings(ai, i, bj, j, &mut cr);
+    if cr.len() != 2 {
+        return None;
+    }
+    let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
+    let (e, x) = (cr[0].a.p, cr[1].a.p);
+    let m = (e + x) * 0.5;
+    let rho = 0.5 * (x - e).norm() * (1.0 + 1e-6) + 1e-9 * scale;
+    // `w` misses D: its circle does (D's centre is farther than ρ from it), or its normal
+    // range misses the cone of directions from its centre to the points of D (half-angle
+    // ψ, sin ψ = ρ/dist): two arcs of directions, each under π, are apart when neither holds
+    // an end of the other
+    let misses = |w: &WorldArc| {
+        let d = m - w.c;
+        let dist = d.norm();
+        if (dist > w.r + rho) | (dist < w.r - rho) {
+            return true;
+        }
+        if !(dist > 2.0 * rho) || !(w.span < pi) {
+            return false;
+        }
+        let v = d / dist;
+        let sn = rho / dist;
+        let cs = (1.0 - sn * sn).sqrt();
+        let (lo, hi) = (v * cs - v.perp() * sn, v * cs + v.perp() * sn);
+        let in_cone = |u: Vec2| (lo.cross(u) >= 0.0) & (u.cross(hi) >= 0.0);
+        !(w.contains(lo) | w.contains(hi) | in_cone(w.s) | in_cone(w.e))
+    };
+    let others_a = a.iter().enumerate().all(|(k, w)| k == i || misses(w));
+    let others_b = b.iter().enumerate().all(|(k, w)| k == j || misses(w));
+    if !(others_a && others_b) {
+        return None;
+    }
+    lens(a, b, &cr[0], &cr[1], scale)?
 }
 
 /// A separation of two bodies that the centre line does not separate (0 when none is found):
@@ -227,16 +318,18 @@ fn overlap(
     mask_a: u64,
     mask_b: u64,
 ) -> Result<Option<ContactGeometry>, GeometryFailure> {
-    overlap_with(a, b, mask_a, mask_b, true)
+    overlap_with(a, b, mask_a, mask_b, true, &mut None)
 }
 
-/// [`overlap`], with or without the two-crossing [`lens`] shortcut (the tests compare them).
+/// [`overlap`], with or without the two-crossing [`lens`] shortcut (the tests compare them);
+/// `lens_arcs` is set to the arc pair of the lens when the result is one.
 fn overlap_with(
     a: &[WorldArc],
     b: &[WorldArc],
     mask_a: u64,
     mask_b: u64,
     use_lens: bool,
+    lens_arcs: &mut LensArcs,
 ) -> Result<Option<ContactGeometry>, GeometryFailure> {
     use GeometryFailure::*;
     let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
@@ -267,6 +360,9 @@ fn overlap_with(
     let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
     if n == 2 && use_lens {
         if let Some(lens) = lens(a, b, &cr[0], &cr[1], scale) {
+            if lens.is_some() {
+                *lens_arcs = Some((cr[0].a.arc as u8, cr[0].b.arc as u8));
+            }
             return Ok(lens);
         }
     }
@@ -518,8 +614,8 @@ mod tests {
             let r = (0.25 + 0.75 * rnd()) * (ma + mb);
             let cb = Vec2::new(r * dir.cos(), r * dir.sin());
             let ((a, ra), (b, rb)) = (placed(ma, Vec2::ZERO, ta), placed(mb, cb, tb));
-            let general = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, false);
-            let fast = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true);
+            let general = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, false, &mut None);
+            let fast = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut None);
             let bits = |g: &Result<Option<ContactGeometry>, GeometryFailure>| {
                 g.map(|o| o.map(|g| (g.normal.x.to_bits(), g.normal.y.to_bits())))
             };
@@ -531,6 +627,18 @@ mod tests {
             );
             assert_eq!(plain, hinted, "pose {k}: touching hint");
             assert_eq!(plain, general, "pose {k}: masks");
+            let mut found = None;
+            let _ = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut found);
+            for hint in [found, Some((0, 0)), Some((1, 2)), Some((3, 1))] {
+                let coherent =
+                    polyarc_polyarc_near_hinted(&a, Vec2::ZERO, ra, &b, cb, rb, true, hint);
+                assert_eq!(coherent.0, plain, "pose {k}: lens hint {hint:?}");
+                assert_eq!(
+                    bits(&coherent.0),
+                    bits(&plain),
+                    "pose {k}: zero signs, hint {hint:?}"
+                );
+            }
             if let Ok(Some(g)) = general {
                 contacts += 1;
                 lenses += (g.crossings == 2) as usize;
@@ -539,6 +647,61 @@ mod tests {
         assert!(
             contacts > 10_000 && lenses > contacts / 2,
             "{contacts} contacts, {lenses} with two crossings"
+        );
+    }
+
+    /// Temporal coherence at the overlaps of packed grains (depths 10⁻⁷ to 10⁻³ of the size):
+    /// the certified lens of the last step's arc pair is the full path's result bit for bit,
+    /// a wrong or stale hint changes nothing, and most lenses are certified (else the shortcut
+    /// would buy nothing).
+    #[test]
+    fn certified_lens_is_the_full_paths_lens_at_small_overlaps() {
+        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let sizes = [4e-3, 2e-3, 1e-3];
+        let (mut lenses, mut certified) = (0, 0);
+        for k in 0..30_000 {
+            let (ma, mb) = (sizes[k % 3], sizes[(k / 3) % 3]);
+            let (ta, tb, dir) = (rnd() * 6.3, rnd() * 6.3, rnd() * 6.3);
+            let u = Vec2::new(dir.cos(), dir.sin());
+            let ((a, ra), (b0, _)) = (placed(ma, Vec2::ZERO, ta), placed(mb, Vec2::ZERO, tb));
+            // B touching A where A's outward normal is u, then pushed in by a small depth
+            let at = |arcs: &[WorldArc], n: Vec2| {
+                let w = arcs.iter().find(|w| w.contains(n)).unwrap();
+                w.c + n * w.r
+            };
+            let depth = ma.min(mb) * 10f64.powf(-7.0 + 4.0 * rnd());
+            let cb = at(&a, u) - at(&b0, -u) - u * depth;
+            let (b, rb) = placed(mb, cb, tb);
+            let plain = polyarc_polyarc_near_gap(&a, Vec2::ZERO, ra, &b, cb, rb, true).0;
+            let mut found = None;
+            let full = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut found);
+            assert_eq!(full, plain, "pose {k}");
+            if let Some((i, j)) = found {
+                lenses += 1;
+                if let Some(g) = certified_lens(&a, &b, i as usize, j as usize) {
+                    certified += 1;
+                    assert_eq!(Ok(Some(g)), full, "pose {k}: certified lens");
+                }
+            }
+            for hint in [found, Some((0, 0)), Some((2, 1)), Some((3, 3))] {
+                let coherent =
+                    polyarc_polyarc_near_hinted(&a, Vec2::ZERO, ra, &b, cb, rb, true, hint);
+                assert_eq!(coherent.0, plain, "pose {k}: lens hint {hint:?}");
+                assert_eq!(
+                    coherent.2, found,
+                    "pose {k}: the lens's arcs, hint {hint:?}"
+                );
+            }
+        }
+        assert!(
+            lenses > 25_000 && certified > lenses * 3 / 4,
+            "{lenses} lenses, {certified} certified"
         );
     }
 }

@@ -72,6 +72,9 @@ pub(crate) struct PairGap {
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct PairForce {
     pub(crate) active: bool,
+    /// The arc pair of the contact's two-crossing lens, if it is one: the first guess of the
+    /// next step (temporal coherence, [`crate::narrow_phase::polyarc_polyarc_near_hinted`]).
+    pub(crate) lens: crate::narrow_phase::LensArcs,
     pub(crate) force: Vec2,
     pub(crate) torque_a: f64,
     pub(crate) torque_b: f64,
@@ -281,7 +284,9 @@ impl World {
                     return (0.0, k, 0, usize::MAX);
                 }
                 let touching = pf.active && !exhaustive;
-                let (r, h, ratio, apart) = this.pair_contact(a, b, *hist, law, disc_fast, touching);
+                let hint = if touching { pf.lens } else { None };
+                let (r, h, ratio, apart, lens) =
+                    this.pair_contact(a, b, *hist, law, disc_fast, (touching, hint));
                 let margin = 1e-9 * (this.particles.bounding[a] + this.particles.bounding[b]);
                 let bound = apart * (1.0 - 1e-6) - margin;
                 *gap = if bound > 0.0 && bound.is_finite() {
@@ -297,6 +302,7 @@ impl World {
                     let p = &this.particles.pos;
                     PairForce {
                         active: true,
+                        lens,
                         force: r.force,
                         torque_a: (r.point - p[a]).cross(-r.force),
                         torque_b: (r.point - p[b]).cross(r.force),

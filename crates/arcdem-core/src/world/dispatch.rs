@@ -6,13 +6,15 @@ use super::contacts::{ContactRecord, WallContact};
 use super::World;
 use crate::contact::law::{ContactLaw, PairMotion};
 use crate::narrow_phase::{
-    disc_disc, disc_wall, polyarc_polyarc_near_gap, polyarc_wall_checked, ContactGeometry,
+    disc_disc, disc_wall, polyarc_polyarc_near_hinted, polyarc_wall_checked, ContactGeometry,
+    LensArcs,
 };
 
 impl World {
-    /// One pair: geometry, relative motion, law (`touching`: the pair touched at the last step,
-    /// a hint that changes the work, not the result). Returns (record, new history, depth ratio, a
-    /// lower bound on the distance between the two bodies when they are apart, else 0).
+    /// One pair: geometry, relative motion, law (`touching`: the pair touched at the last step;
+    /// `lens_hint`: the arc pair of its lens then — hints that change the work, not the
+    /// result). Returns (record, new history, depth ratio, a lower bound on the distance
+    /// between the two bodies when they are apart, else 0, the arc pair of the lens now).
     pub(super) fn pair_contact<L: ContactLaw + ?Sized>(
         &self,
         a: usize,
@@ -20,15 +22,16 @@ impl World {
         hist: f64,
         law: &L,
         disc_fast: bool,
-        touching: bool,
-    ) -> (ContactRecord, f64, f64, f64) {
+        (touching, lens_hint): (bool, LensArcs),
+    ) -> (ContactRecord, f64, f64, f64, LensArcs) {
         let p = &self.particles;
         let d = p.pos[b] - p.pos[a];
         let rb = self.particles.bounding[a] + self.particles.bounding[b];
         if d.norm2() >= rb * rb {
-            return (ContactRecord::default(), 0.0, 0.0, 0.0);
+            return (ContactRecord::default(), 0.0, 0.0, 0.0, None);
         }
         let mut gap = 0.0;
+        let mut lens = None;
         // a disc's bounding radius is its radius (`bounding` is copied from the shape)
         let both_discs = self.all_discs
             || (self.any_discs
@@ -37,7 +40,7 @@ impl World {
         let geom: Option<ContactGeometry> = if both_discs {
             disc_disc(p.pos[a], p.bounding[a], p.pos[b], p.bounding[b], !disc_fast)
         } else {
-            let (result, separation) = polyarc_polyarc_near_gap(
+            let (result, separation, arcs) = polyarc_polyarc_near_hinted(
                 self.arcs_of(a),
                 p.pos[a],
                 self.particles.bounding[a],
@@ -45,8 +48,10 @@ impl World {
                 p.pos[b],
                 self.particles.bounding[b],
                 touching,
+                lens_hint,
             );
             gap = separation;
+            lens = arcs;
             match result {
                 Ok(g) => g,
                 Err(_) => {
@@ -55,12 +60,12 @@ impl World {
                         ..Default::default()
                     };
                     // no force this step; the spring is kept for the next
-                    return (lost, hist, 0.0, 0.0);
+                    return (lost, hist, 0.0, 0.0, None);
                 }
             }
         };
         let Some(g) = geom else {
-            return (ContactRecord::default(), 0.0, 0.0, gap);
+            return (ContactRecord::default(), 0.0, 0.0, gap, None);
         };
         let ra = g.point - p.pos[a];
         let rbv = g.point - p.pos[b];
@@ -94,6 +99,7 @@ impl World {
             f.history,
             ratio,
             0.0,
+            lens,
         )
     }
 
