@@ -227,6 +227,18 @@ pub fn polyarc_polyarc_near_hinted(
     }
 }
 
+/// The largest arc radius of the two bodies (m): the length scale of the round-off
+/// tolerances. The value `fold(0.0, f64::max)` gives for positive radii, without its NaN
+/// handling, which kept it from vectorising.
+#[inline]
+fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
+    let mut m = 0.0;
+    for w in a.iter().chain(b) {
+        m = if w.r > m { w.r } else { m };
+    }
+    m
+}
+
 /// The two-crossing lens of arcs `i` of A and `j` of B, when it is provably the whole overlap
 /// (docs/theory.md §1.4, "Temporal coherence"): the two arcs' circles cross at two points E
 /// and X that make a [`lens`] (one entering, one leaving, both pieces forward within arcs of
@@ -250,7 +262,7 @@ fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<
     if cr.len() != 2 {
         return None;
     }
-    let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
+    let scale = largest_radius(a, b);
     let (e, x) = (cr[0].a.p, cr[1].a.p);
     let m = (e + x) * 0.5;
     let rho = 0.5 * (x - e).norm() * (1.0 + 1e-6) + 1e-9 * scale;
@@ -260,10 +272,13 @@ fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<
     // an end of the other
     let misses = |w: &WorldArc| {
         let d = m - w.c;
-        let dist = d.norm();
-        if (dist > w.r + rho) | (dist < w.r - rho) {
+        // squared first (no root for most arcs; the margins dwarf the round-off)
+        let d2 = d.norm2();
+        let (out, inn) = (w.r + rho, w.r - rho);
+        if (d2 > out * out) | ((inn > 0.0) & (d2 < inn * inn)) {
             return true;
         }
+        let dist = d2.sqrt();
         if !(dist > 2.0 * rho) || !(w.span < pi) {
             return false;
         }
@@ -357,7 +372,7 @@ fn overlap_with(
     if n < 2 {
         return Ok(None);
     }
-    let scale = a.iter().chain(b).map(|w| w.r).fold(0.0, f64::max);
+    let scale = largest_radius(a, b);
     if n == 2 && use_lens {
         if let Some(lens) = lens(a, b, &cr[0], &cr[1], scale) {
             if lens.is_some() {
