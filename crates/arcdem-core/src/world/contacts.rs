@@ -148,7 +148,35 @@ pub struct WallForce {
     pub force: Vec2,
 }
 
+/// How many pairs ahead the pair pass asks for the second particle's world arcs.
+const PREFETCH_AHEAD: usize = 4;
+
 impl World {
+    /// Ask the cache for particle `i`'s world arcs (a hint: no effect on any result). The
+    /// arcs of the pairs' second particles are where the pair pass waits on memory (the
+    /// arcs of 10 000 ovals, 4.4 MB, do not fit a core's L2).
+    #[inline]
+    fn prefetch_arcs(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if !self.all_discs {
+            let start = i * self.arc_stride;
+            if let Some(arcs) = self.arcs.get(start..start + self.arc_stride) {
+                let bytes = std::mem::size_of_val(arcs);
+                let base = arcs.as_ptr() as *const i8;
+                for off in (0..bytes).step_by(64) {
+                    // SAFETY: a prefetch never faults, and the address is inside `arcs`
+                    unsafe {
+                        std::arch::x86_64::_mm_prefetch(
+                            base.add(off),
+                            std::arch::x86_64::_MM_HINT_T0,
+                        )
+                    };
+                }
+            }
+        }
+        let _ = i;
+    }
+
     /// The active particle–wall contacts of the last step (particle order, then wall order),
     /// with the contact point recovered from the force and torque on the particle: the point
     /// of the wall line where (x_c − x_i) × F equals the torque.
@@ -276,6 +304,9 @@ impl World {
             .enumerate()
             .map(|(k, (((rec, hist), (pr, gap)), pf))| {
                 let (a, b) = (pr[0] as usize, pr[1] as usize);
+                if let Some(next) = pairs.get(k + PREFETCH_AHEAD) {
+                    this.prefetch_arcs(next[1] as usize);
+                }
                 let moved = motion[a] + motion[b];
                 if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
                     // still provably apart: no contact, no spring (see [`PairGap`]); the
