@@ -157,7 +157,9 @@ pub type LensArcs = Option<(u8, u8)>;
 /// overlap and is returned without the masks and the loop over every arc pair — the same
 /// crossings, the same [`lens`] operations, so the same bits as the full path. Otherwise the
 /// full path runs. Also returns the arcs of the lens found, if the contact is one (the hint for
-/// the next step). The hint only changes the work: any value gives the same result.
+/// the next step). The hint is used only with `touching` (whose caveat it shares: it skips
+/// the separating-axis test, see [`polyarc_polyarc_near_gap`]) and only changes the work: any
+/// value gives the same result.
 #[allow(clippy::too_many_arguments)]
 pub fn polyarc_polyarc_near_hinted(
     a: &[WorldArc],
@@ -173,7 +175,7 @@ pub fn polyarc_polyarc_near_hinted(
     f64,
     LensArcs,
 ) {
-    if let Some((i, j)) = lens_arcs {
+    if let (true, Some((i, j))) = (touching, lens_arcs) {
         if let Some(g) = certified_lens(a, b, i as usize, j as usize) {
             return (Ok(Some(g)), 0.0, lens_arcs);
         }
@@ -228,8 +230,8 @@ pub fn polyarc_polyarc_near_hinted(
 }
 
 /// The largest arc radius of the two bodies (m): the length scale of the round-off
-/// tolerances. The value `fold(0.0, f64::max)` gives for positive radii, without its NaN
-/// handling, which kept it from vectorising.
+/// tolerances. Equals `fold(0.0, f64::max)` for non-NaN radii; written as a select, which
+/// compiles to plain maxima.
 #[inline]
 fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
     let mut m = 0.0;
@@ -241,17 +243,35 @@ fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
 
 /// The two-crossing lens of arcs `i` of A and `j` of B, when it is provably the whole overlap
 /// (docs/theory.md §1.4, "Temporal coherence"): the two arcs' circles cross at two points E
-/// and X that make a [`lens`] (one entering, one leaving, both pieces forward within arcs of
-/// span < π), and every other arc's circle misses the disc D on the chord EX as diameter
-/// (inflated by a relative 10⁻⁶ and 10⁻⁹ of the largest radius against round-off). Both pieces
-/// are minor arcs on the chord EX, so both lie in D (Thales); no other arc meets D, so the
-/// only points of ∂B on A's piece are E and X (two circles meet twice at most), and likewise
-/// for B's piece: A's piece lies in B and B's piece in A, the closed curve they form is the
-/// boundary of A ∩ B, and there are no other crossings. The full path would find exactly
-/// these two crossings (by the same [`arc_arc_crossings`] call) and hand them to the same
-/// [`lens`]. `None` whenever a condition fails (the caller then runs the full path).
+/// and X, the chord EX is at least 10⁻⁴ of the largest radius (below that the crossings'
+/// round-off, ε r²/h for a half-chord h, would approach the margin below), every other arc
+/// misses the disc D on the chord EX as diameter (inflated by a relative 10⁻⁶ and 10⁻⁸ of the
+/// largest radius against round-off) — its circle misses D, or its range of directions misses
+/// the cone from its centre to D — and E, X make a [`lens`] (one entering, one leaving, both
+/// pieces forward within arcs of span < π). Both pieces are minor arcs on the chord EX, so
+/// both lie in D (Thales). No other arc meets D, so the only points of ∂B on A's piece are E
+/// and X (two circles meet twice at most), and likewise for B's piece; in particular the arcs
+/// next to i and j miss D, so neither E nor X is a junction (which the full path would find
+/// from two arc pairs). So A's piece lies in B and B's piece in A, and the closed curve they
+/// form lies on ∂(A ∩ B) — a single closed curve, since A ∩ B is convex — and so is all of it:
+/// there are no other crossings. The full path would find exactly these two crossings (by the
+/// same [`arc_arc_crossings`] call) and hand them to the same [`lens`]. `None` whenever a
+/// condition fails (the caller then runs the full path).
 #[inline]
 fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<ContactGeometry> {
+    certified_lens_with(a, b, i, j, true)
+}
+
+/// [`certified_lens`], with or without the direction-cone test (the tests count the lenses
+/// that need it).
+#[inline]
+fn certified_lens_with(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    i: usize,
+    j: usize,
+    cone: bool,
+) -> Option<ContactGeometry> {
     let (ai, bj) = (a.get(i)?, b.get(j)?);
     let pi = std::f64::consts::PI;
     if !(ai.span < pi && bj.span < pi) {
@@ -264,8 +284,12 @@ fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<
     }
     let scale = largest_radius(a, b);
     let (e, x) = (cr[0].a.p, cr[1].a.p);
+    let chord = (x - e).norm();
+    if !(chord >= 1e-4 * scale) {
+        return None;
+    }
     let m = (e + x) * 0.5;
-    let rho = 0.5 * (x - e).norm() * (1.0 + 1e-6) + 1e-9 * scale;
+    let rho = 0.5 * chord * (1.0 + 1e-6) + 1e-8 * scale;
     // `w` misses D: its circle does (D's centre is farther than ρ from it), or its normal
     // range misses the cone of directions from its centre to the points of D (half-angle
     // ψ, sin ψ = ρ/dist): two arcs of directions, each under π, are apart when neither holds
@@ -279,7 +303,7 @@ fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<
             return true;
         }
         let dist = d2.sqrt();
-        if !(dist > 2.0 * rho) || !(w.span < pi) {
+        if !cone || !(dist > 2.0 * rho) || !(w.span < pi) {
             return false;
         }
         let v = d / dist;
@@ -376,7 +400,9 @@ fn overlap_with(
     if n == 2 && use_lens {
         if let Some(lens) = lens(a, b, &cr[0], &cr[1], scale) {
             if lens.is_some() {
-                *lens_arcs = Some((cr[0].a.arc as u8, cr[0].b.arc as u8));
+                *lens_arcs = u8::try_from(cr[0].a.arc)
+                    .ok()
+                    .zip(u8::try_from(cr[0].b.arc).ok());
             }
             return Ok(lens);
         }
@@ -614,7 +640,7 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         let sizes = [4e-3, 2e-3, 1e-3];
-        let (mut lenses, mut contacts) = (0, 0);
+        let (mut lenses, mut contacts, mut must_reject) = (0, 0, 0);
         for k in 0..40_000 {
             let (ma, mb) = (sizes[k % 3], sizes[(k / 3) % 3]);
             // every 8th pose axis-aligned (vertical chords, zero components)
@@ -644,7 +670,11 @@ mod tests {
             assert_eq!(plain, general, "pose {k}: masks");
             let mut found = None;
             let _ = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut found);
-            for hint in [found, Some((0, 0)), Some((1, 2)), Some((3, 1))] {
+            // every arc pair as the hint; count the hints whose two circles do make a lens
+            // although it is not the overlap (more crossings elsewhere): the certificate must
+            // turn those down
+            for (i, j) in (0..a.len()).flat_map(|i| (0..b.len()).map(move |j| (i, j))) {
+                let hint = Some((i as u8, j as u8));
                 let coherent =
                     polyarc_polyarc_near_hinted(&a, Vec2::ZERO, ra, &b, cb, rb, true, hint);
                 assert_eq!(coherent.0, plain, "pose {k}: lens hint {hint:?}");
@@ -653,6 +683,19 @@ mod tests {
                     bits(&plain),
                     "pose {k}: zero signs, hint {hint:?}"
                 );
+                assert_eq!(
+                    coherent.2, found,
+                    "pose {k}: the lens's arcs, hint {hint:?}"
+                );
+                let mut cr = ArrayVec::new();
+                arc_arc_crossings(&a[i], i, &b[j], j, &mut cr);
+                let scale = largest_radius(&a, &b);
+                if cr.len() == 2
+                    && matches!(lens(&a, &b, &cr[0], &cr[1], scale), Some(Some(_)))
+                    && found != hint
+                {
+                    must_reject += 1;
+                }
             }
             if let Ok(Some(g)) = general {
                 contacts += 1;
@@ -661,14 +704,15 @@ mod tests {
         }
         assert!(
             contacts > 10_000 && lenses > contacts / 2,
-            "{contacts} contacts, {lenses} with two crossings"
+            "{contacts} contacts, {lenses} with two crossings, {must_reject} false lens hints"
         );
     }
 
-    /// Temporal coherence at the overlaps of packed grains (depths 10⁻⁷ to 10⁻³ of the size):
-    /// the certified lens of the last step's arc pair is the full path's result bit for bit,
-    /// a wrong or stale hint changes nothing, and most lenses are certified (else the shortcut
-    /// would buy nothing).
+    /// Temporal coherence at the overlaps of packed grains, away from the origin (world
+    /// coordinates of a specimen) and at depths from 10⁻¹⁶ to 10⁻³ of the grain size: every
+    /// arc pair as the hint gives the full path's result bit for bit and the same lens arcs;
+    /// most lenses are certified (else the shortcut would buy nothing), and some only by the
+    /// direction-cone test (the contacts near an arc junction).
     #[test]
     fn certified_lens_is_the_full_paths_lens_at_small_overlaps() {
         let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
@@ -679,34 +723,42 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         let sizes = [4e-3, 2e-3, 1e-3];
-        let (mut lenses, mut certified) = (0, 0);
-        for k in 0..30_000 {
+        let origin = Vec2::new(0.1037, 0.2113);
+        let (mut lenses, mut certified, mut by_cone, mut typical, mut typical_certified) =
+            (0, 0, 0, 0, 0);
+        for k in 0..20_000 {
             let (ma, mb) = (sizes[k % 3], sizes[(k / 3) % 3]);
             let (ta, tb, dir) = (rnd() * 6.3, rnd() * 6.3, rnd() * 6.3);
             let u = Vec2::new(dir.cos(), dir.sin());
-            let ((a, ra), (b0, _)) = (placed(ma, Vec2::ZERO, ta), placed(mb, Vec2::ZERO, tb));
+            let ((a, ra), (b0, _)) = (placed(ma, origin, ta), placed(mb, Vec2::ZERO, tb));
             // B touching A where A's outward normal is u, then pushed in by a small depth
             let at = |arcs: &[WorldArc], n: Vec2| {
                 let w = arcs.iter().find(|w| w.contains(n)).unwrap();
                 w.c + n * w.r
             };
-            let depth = ma.min(mb) * 10f64.powf(-7.0 + 4.0 * rnd());
+            let exponent = -16.0 + 13.0 * rnd();
+            let depth = ma.min(mb) * 10f64.powf(exponent);
             let cb = at(&a, u) - at(&b0, -u) - u * depth;
             let (b, rb) = placed(mb, cb, tb);
-            let plain = polyarc_polyarc_near_gap(&a, Vec2::ZERO, ra, &b, cb, rb, true).0;
+            let plain = polyarc_polyarc_near_gap(&a, origin, ra, &b, cb, rb, true).0;
             let mut found = None;
             let full = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut found);
             assert_eq!(full, plain, "pose {k}");
             if let Some((i, j)) = found {
                 lenses += 1;
+                typical += (exponent > -7.0) as usize;
                 if let Some(g) = certified_lens(&a, &b, i as usize, j as usize) {
                     certified += 1;
+                    typical_certified += (exponent > -7.0) as usize;
                     assert_eq!(Ok(Some(g)), full, "pose {k}: certified lens");
+                    if certified_lens_with(&a, &b, i as usize, j as usize, false).is_none() {
+                        by_cone += 1;
+                    }
                 }
             }
-            for hint in [found, Some((0, 0)), Some((2, 1)), Some((3, 3))] {
-                let coherent =
-                    polyarc_polyarc_near_hinted(&a, Vec2::ZERO, ra, &b, cb, rb, true, hint);
+            for (i, j) in (0..a.len()).flat_map(|i| (0..b.len()).map(move |j| (i, j))) {
+                let hint = Some((i as u8, j as u8));
+                let coherent = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, hint);
                 assert_eq!(coherent.0, plain, "pose {k}: lens hint {hint:?}");
                 assert_eq!(
                     coherent.2, found,
@@ -715,8 +767,51 @@ mod tests {
             }
         }
         assert!(
-            lenses > 25_000 && certified > lenses * 3 / 4,
-            "{lenses} lenses, {certified} certified"
+            lenses > 15_000 && typical_certified > typical * 9 / 10 && by_cone > 100,
+            "{lenses} lenses ({typical} at depths over 10⁻⁷ of the size), {certified} certified \
+             ({typical_certified} of those at depths over 10⁻⁷, {by_cone} by the cone test)"
         );
+    }
+
+    /// An arc by its circle and its range of outward normals (degrees, counter-clockwise).
+    fn arc(c: Vec2, r: f64, from_deg: f64, to_deg: f64) -> WorldArc {
+        let dir = |d: f64| Vec2::new(d.to_radians().cos(), d.to_radians().sin());
+        let (s, e) = (dir(from_deg), dir(to_deg));
+        let span = (to_deg - from_deg).to_radians();
+        let (p, q) = (c + s * r, c + e * r);
+        WorldArc {
+            c,
+            r,
+            ir: 1.0 / r,
+            s,
+            e,
+            span,
+            bc: (p + q) * 0.5,
+            br: 0.5 * (q - p).norm() * (1.0 + 1e-9),
+        }
+    }
+
+    /// A lens whose A piece is crossed by a third arc (a small cap of B poking through it):
+    /// the hinted pair still makes a lens, but it is not the overlap, and the certificate
+    /// must turn it down (without the certificate the shortcut would return the lens).
+    #[test]
+    fn a_lens_crossed_by_another_arc_is_not_certified() {
+        let a = [arc(Vec2::new(0.0, -1.0), 1.0, 60.0, 120.0)];
+        let b = [
+            arc(Vec2::new(0.0, 0.999), 1.0, 240.0, 300.0),
+            arc(Vec2::new(0.0, 0.0), 5e-4, 180.0, 360.0),
+        ];
+        let mut cr = ArrayVec::new();
+        arc_arc_crossings(&a[0], 0, &b[0], 0, &mut cr);
+        assert_eq!(cr.len(), 2);
+        let scale = largest_radius(&a, &b);
+        assert!(matches!(lens(&a, &b, &cr[0], &cr[1], scale), Some(Some(_))));
+        assert!(certified_lens(&a, &b, 0, 0).is_none());
+        let full = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut None);
+        assert_ne!(full, Ok(lens(&a, &b, &cr[0], &cr[1], scale).unwrap()));
+        let (ca, cb) = (Vec2::new(0.0, -0.5), Vec2::new(0.0, 0.5));
+        let plain = polyarc_polyarc_near_gap(&a, ca, 0.6, &b, cb, 0.6, true).0;
+        let hinted = polyarc_polyarc_near_hinted(&a, ca, 0.6, &b, cb, 0.6, true, Some((0, 0)));
+        assert_eq!(hinted.0, plain);
     }
 }

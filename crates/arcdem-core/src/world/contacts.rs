@@ -154,7 +154,7 @@ const PREFETCH_AHEAD: usize = 4;
 impl World {
     /// Ask the cache for particle `i`'s world arcs (a hint: no effect on any result). The
     /// arcs of the pairs' second particles are where the pair pass waits on memory (the
-    /// arcs of 10 000 ovals, 4.4 MB, do not fit a core's L2).
+    /// arcs of OVAL10K's 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2).
     #[inline]
     fn prefetch_arcs(&self, i: usize) {
         #[cfg(target_arch = "x86_64")]
@@ -163,7 +163,9 @@ impl World {
             if let Some(arcs) = self.arcs.get(start..start + self.arc_stride) {
                 let bytes = std::mem::size_of_val(arcs);
                 let base = arcs.as_ptr() as *const i8;
-                for off in (0..bytes).step_by(64) {
+                // every 64-byte line the block touches: the block need not start on a line,
+                // so its last byte may sit on a line of its own
+                for off in (0..bytes).step_by(64).chain(std::iter::once(bytes - 1)) {
                     // SAFETY: a prefetch never faults, and the address is inside `arcs`
                     unsafe {
                         std::arch::x86_64::_mm_prefetch(
@@ -316,8 +318,12 @@ impl World {
                 }
                 let touching = pf.active && !exhaustive;
                 let hint = if touching { pf.lens } else { None };
+                let hints = super::dispatch::PairHints {
+                    touching,
+                    lens: hint,
+                };
                 let (r, h, ratio, apart, lens) =
-                    this.pair_contact(a, b, *hist, law, disc_fast, (touching, hint));
+                    this.pair_contact(a, b, *hist, law, disc_fast, hints);
                 let margin = 1e-9 * (this.particles.bounding[a] + this.particles.bounding[b]);
                 let bound = apart * (1.0 - 1e-6) - margin;
                 *gap = if bound > 0.0 && bound.is_finite() {

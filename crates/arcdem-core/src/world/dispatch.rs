@@ -10,10 +10,18 @@ use crate::narrow_phase::{
     LensArcs,
 };
 
+/// What a pair carries over from the last step to save work (never to change a result).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct PairHints {
+    /// The pair touched at the last step.
+    pub(super) touching: bool,
+    /// The arc pair of its two-crossing lens then.
+    pub(super) lens: LensArcs,
+}
+
 impl World {
-    /// One pair: geometry, relative motion, law (`touching`: the pair touched at the last step;
-    /// `lens_hint`: the arc pair of its lens then — hints that change the work, not the
-    /// result). Returns (record, new history, depth ratio, a lower bound on the distance
+    /// One pair: geometry, relative motion, law (`hints`: what the pair carried over from the
+    /// last step, which changes the work, not the result). Returns (record, new history, depth ratio, a lower bound on the distance
     /// between the two bodies when they are apart, else 0, the arc pair of the lens now).
     pub(super) fn pair_contact<L: ContactLaw + ?Sized>(
         &self,
@@ -22,8 +30,12 @@ impl World {
         hist: f64,
         law: &L,
         disc_fast: bool,
-        (touching, lens_hint): (bool, LensArcs),
+        hints: PairHints,
     ) -> (ContactRecord, f64, f64, f64, LensArcs) {
+        let PairHints {
+            touching,
+            lens: lens_hint,
+        } = hints;
         let p = &self.particles;
         let d = p.pos[b] - p.pos[a];
         let rb = self.particles.bounding[a] + self.particles.bounding[b];

@@ -113,7 +113,9 @@ impl Default for WorldParams {
 pub struct World {
     /// Particle state.
     pub particles: Particles,
-    /// Shapes referenced by `particles.shape`.
+    /// Shapes referenced by `particles.shape`. Fixed once the world is built: what the world
+    /// derives from them (the arc stride, whether all or any are discs, each particle's
+    /// bounding radius) is not recomputed if they are edited in place.
     pub shapes: Vec<Polyarc>,
     /// Rigid walls.
     pub walls: Vec<Wall>,

@@ -68,7 +68,9 @@ pub trait ContactLaw: Send + Sync + std::fmt::Debug {
     fn stiffness_at(&self, depth: f64, r1: f64, r2: f64) -> f64;
     /// This law as the linear spring–dashpot, if it is one: the world's pair pass then runs
     /// with the law's type known at compile time (inlined, no virtual call per contact). The
-    /// same operations either way, so the same bits.
+    /// same operations either way, so the same bits. Contract: return `Some` only when this
+    /// law behaves exactly as the returned one, since the pass then calls the returned law
+    /// instead of `self` (a wrapper that changes the force must not forward it).
     fn as_linear(&self) -> Option<&LinearSpringDashpot> {
         None
     }
