@@ -671,8 +671,9 @@ mod tests {
             let mut found = None;
             let _ = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut found);
             // every arc pair as the hint; count the hints whose two circles do make a lens
-            // although it is not the overlap (more crossings elsewhere): the certificate must
-            // turn those down
+            // although it is not the overlap (more crossings elsewhere): for two ovals that
+            // needs a junction inside the lens, and none of these poses has one (asserted
+            // below; the hand-built tests further down make such lenses)
             for (i, j) in (0..a.len()).flat_map(|i| (0..b.len()).map(move |j| (i, j))) {
                 let hint = Some((i as u8, j as u8));
                 let coherent =
@@ -703,7 +704,7 @@ mod tests {
             }
         }
         assert!(
-            contacts > 10_000 && lenses > contacts / 2,
+            contacts > 10_000 && lenses > contacts / 2 && must_reject == 0,
             "{contacts} contacts, {lenses} with two crossings, {must_reject} false lens hints"
         );
     }
@@ -793,7 +794,8 @@ mod tests {
 
     /// A lens whose A piece is crossed by a third arc (a small cap of B poking through it):
     /// the hinted pair still makes a lens, but it is not the overlap, and the certificate
-    /// must turn it down (without the certificate the shortcut would return the lens).
+    /// must turn it down (without the certificate the shortcut would return the lens). The arc
+    /// sets are artificial (not closed outlines): a unit test of the certificate.
     #[test]
     fn a_lens_crossed_by_another_arc_is_not_certified() {
         let a = [arc(Vec2::new(0.0, -1.0), 1.0, 60.0, 120.0)];
@@ -813,5 +815,50 @@ mod tests {
         let plain = polyarc_polyarc_near_gap(&a, ca, 0.6, &b, cb, 0.6, true).0;
         let hinted = polyarc_polyarc_near_hinted(&a, ca, 0.6, &b, cb, 0.6, true, Some((0, 0)));
         assert_eq!(hinted.0, plain);
+    }
+
+    /// The direction-cone half of the certificate (the arc sets artificial, as above): a third
+    /// arc of B on a circle through the lens, its centre far from it (so the cone test runs),
+    /// is turned down when its directions reach into the cone — wholly inside it (only the
+    /// test of the arc's ends catches that) or across it — and passes when they stay clear of
+    /// it, where the certified lens is the full path's result. And a lens whose chord is under
+    /// 10⁻⁴ of the largest radius is never certified.
+    #[test]
+    fn the_cone_test_turns_down_arcs_that_reach_the_lens_and_tiny_chords() {
+        let a = [arc(Vec2::new(0.0, -1.0), 1.0, 60.0, 120.0)];
+        let j = arc(Vec2::new(0.0, 0.999), 1.0, 240.0, 300.0);
+        // circle k passes through the origin, on A's piece; its centre is 0.5 away (ρ ≈ 0.032)
+        let k = |from: f64, to: f64| arc(Vec2::new(0.5, 0.0), 0.5, from, to);
+        for (from, to) in [(179.0, 181.0), (170.0, 190.0)] {
+            let b = [j, k(from, to)];
+            assert!(certified_lens(&a, &b, 0, 0).is_none(), "arc {from}..{to}");
+            let full = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut None);
+            let mut cr = ArrayVec::new();
+            arc_arc_crossings(&a[0], 0, &b[0], 0, &mut cr);
+            let alone = lens(&a, &b, &cr[0], &cr[1], largest_radius(&a, &b)).unwrap();
+            assert!(
+                alone.is_some() && full != Ok(alone),
+                "arc {from}..{to} crosses A's piece"
+            );
+        }
+        let b = [j, k(200.0, 260.0)];
+        let certified = certified_lens(&a, &b, 0, 0);
+        assert!(certified.is_some(), "an arc clear of the cone");
+        assert!(
+            certified_lens_with(&a, &b, 0, 0, false).is_none(),
+            "needs the cone test"
+        );
+        let full = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut None);
+        assert_eq!(Ok(certified), full);
+        // a lens of half-chord 10⁻⁶ r: a lens, but too thin to certify
+        let thin = [arc(Vec2::new(0.0, 1.0 - 1e-12), 1.0, 240.0, 300.0)];
+        let mut cr = ArrayVec::new();
+        arc_arc_crossings(&a[0], 0, &thin[0], 0, &mut cr);
+        assert_eq!(cr.len(), 2);
+        assert!(matches!(
+            lens(&a, &thin, &cr[0], &cr[1], 1.0),
+            Some(Some(_))
+        ));
+        assert!(certified_lens(&a, &thin, 0, 0).is_none());
     }
 }

@@ -162,6 +162,9 @@ impl World {
             let start = i * self.arc_stride;
             if let Some(arcs) = self.arcs.get(start..start + self.arc_stride) {
                 let bytes = std::mem::size_of_val(arcs);
+                if bytes == 0 {
+                    return;
+                }
                 let base = arcs.as_ptr() as *const i8;
                 // every 64-byte line the block touches: the block need not start on a line,
                 // so its last byte may sit on a line of its own

@@ -10,7 +10,9 @@ use crate::narrow_phase::{
     LensArcs,
 };
 
-/// What a pair carries over from the last step to save work (never to change a result).
+/// What a pair carries over from the last step to save work. The result changes only in the
+/// round-off case of [`crate::narrow_phase::polyarc_polyarc_near_gap`]'s `touching` (bodies
+/// apart by about an ulp along the centre line).
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct PairHints {
     /// The pair touched at the last step.
@@ -21,8 +23,9 @@ pub(super) struct PairHints {
 
 impl World {
     /// One pair: geometry, relative motion, law (`hints`: what the pair carried over from the
-    /// last step, which changes the work, not the result). Returns (record, new history, depth ratio, a lower bound on the distance
-    /// between the two bodies when they are apart, else 0, the arc pair of the lens now).
+    /// last step, see [`PairHints`]). Returns (record, new history, depth ratio, a lower bound
+    /// on the distance between the two bodies when they are apart, else 0, the arc pair of the
+    /// lens now).
     pub(super) fn pair_contact<L: ContactLaw + ?Sized>(
         &self,
         a: usize,
