@@ -627,18 +627,28 @@ mod tests {
         (out, s.bounding_radius())
     }
 
+    /// Uniform numbers in [0, 1) from a xorshift generator seeded with `seed` (≠ 0).
+    fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Every arc pair (i of A, j of B) as a lens hint.
+    fn every_hint(a: &[WorldArc], b: &[WorldArc]) -> impl Iterator<Item = (usize, usize)> {
+        let nb = b.len();
+        (0..a.len()).flat_map(move |i| (0..nb).map(move |j| (i, j)))
+    }
+
     /// The lens shortcut and the touching hint give the general path's bits (`==` on f64, so a
     /// −0.0 against +0.0 passes; the normals' zero signs are compared as bits) on random oval
     /// pairs from deep overlaps to near touching, symmetric poses included.
     #[test]
     fn lens_and_touching_hint_match_the_general_path_bit_for_bit() {
-        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(0x9e37_79b9_7f4a_7c15);
         let sizes = [4e-3, 2e-3, 1e-3];
         let (mut lenses, mut contacts, mut must_reject) = (0, 0, 0);
         for k in 0..40_000 {
@@ -674,7 +684,8 @@ mod tests {
             // although it is not the overlap (more crossings elsewhere): for two ovals that
             // needs a junction inside the lens, and none of these poses has one (asserted
             // below; the hand-built tests further down make such lenses)
-            for (i, j) in (0..a.len()).flat_map(|i| (0..b.len()).map(move |j| (i, j))) {
+            let scale = largest_radius(&a, &b);
+            for (i, j) in every_hint(&a, &b) {
                 let hint = Some((i as u8, j as u8));
                 let coherent =
                     polyarc_polyarc_near_hinted(&a, Vec2::ZERO, ra, &b, cb, rb, true, hint);
@@ -690,7 +701,6 @@ mod tests {
                 );
                 let mut cr = ArrayVec::new();
                 arc_arc_crossings(&a[i], i, &b[j], j, &mut cr);
-                let scale = largest_radius(&a, &b);
                 if cr.len() == 2
                     && matches!(lens(&a, &b, &cr[0], &cr[1], scale), Some(Some(_)))
                     && found != hint
@@ -716,13 +726,7 @@ mod tests {
     /// direction-cone test (the contacts near an arc junction).
     #[test]
     fn certified_lens_is_the_full_paths_lens_at_small_overlaps() {
-        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(0x2545_f491_4f6c_dd1d);
         let sizes = [4e-3, 2e-3, 1e-3];
         let origin = Vec2::new(0.1037, 0.2113);
         let (mut lenses, mut certified, mut by_cone, mut typical, mut typical_certified) =
@@ -757,7 +761,7 @@ mod tests {
                     }
                 }
             }
-            for (i, j) in (0..a.len()).flat_map(|i| (0..b.len()).map(move |j| (i, j))) {
+            for (i, j) in every_hint(&a, &b) {
                 let hint = Some((i as u8, j as u8));
                 let coherent = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, hint);
                 assert_eq!(coherent.0, plain, "pose {k}: lens hint {hint:?}");

@@ -319,11 +319,10 @@ impl World {
                     debug_assert!(!rec.active && *hist == 0.0 && !pf.active);
                     return (0.0, k, 0, usize::MAX);
                 }
-                let touching = pf.active && !exhaustive;
-                let hint = if touching { pf.lens } else { None };
+                // the lens hint is read only with `touching` (polyarc_polyarc_near_hinted)
                 let hints = super::dispatch::PairHints {
-                    touching,
-                    lens: hint,
+                    touching: pf.active && !exhaustive,
+                    lens: pf.lens,
                 };
                 let (r, h, ratio, apart, lens) =
                     this.pair_contact(a, b, *hist, law, disc_fast, hints);
