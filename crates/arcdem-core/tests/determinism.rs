@@ -177,3 +177,70 @@ fn a_particle_turned_between_steps_is_seen_by_the_pair_skip() {
     assert_eq!(reference.0, 1, "turned, the oval overlaps its neighbour");
     assert_eq!(fast, reference);
 }
+
+/// A world of discs takes its own pair pass (no shape lookups, no motion bounds, no arcs); a
+/// world whose shape list also holds an oval takes the general one, which reaches disc pairs
+/// through the shape lookup. Both give the same state bit for bit, with the linear law (no
+/// areas) and the overlap-area law (lens areas), through a pour onto walls with rebuilds.
+#[test]
+fn the_disc_pair_pass_is_the_general_path_bit_for_bit() {
+    let run = |law: LawSpec, unused_oval: bool| {
+        let mut shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+            .map(|r| arcdem_core::shape::Polyarc::disc(r).unwrap())
+            .to_vec();
+        if unused_oval {
+            shapes.push(oval(2e-3));
+        }
+        let mut w = World::new(shapes, law.build().unwrap(), settling_params());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for r in 0..12 {
+            for c in 0..20 {
+                let k = w.add_particle(
+                    [0, 1, 2, 2][(r * 20 + c) % 4],
+                    // the 4 mm discs stacked in columns 3.9 mm apart: pressed from the start
+                    Vec2::new(3.9e-3 * (c as f64 + 0.6), 3.9e-3 * (r as f64 + 0.6)),
+                    rng.gen_range(0.0..6.3),
+                    7800.0,
+                );
+                w.particles.vel[k] = Vec2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+                w.particles.omega[k] = rng.gen_range(-50.0..50.0);
+            }
+        }
+        w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
+        w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
+        w.add_wall(Wall::new(
+            Vec2::new(0.0845, 0.0),
+            Vec2::new(-1.0, 0.0),
+            0.176,
+        ));
+        let (mut hashes, mut touched) = (Vec::new(), 0);
+        for k in 0..20_000 {
+            w.step().unwrap();
+            touched += w.active_contacts();
+            if k % 1_000 == 999 {
+                hashes.push(w.state_hash());
+            }
+        }
+        assert!(
+            touched > 50_000,
+            "the test must exercise contacts ({touched})"
+        );
+        assert!(w.neighbours.builds > 1, "and rebuilds");
+        let records: Vec<_> = w.contacts.iter().map(|c| format!("{c:?}")).collect();
+        (hashes, records)
+    };
+    // stiff enough for 1 m/s impacts of steel discs (the default 10⁵ N/m² is not)
+    let linear = arcdem_core::contact::law::LinearSpringDashpot {
+        normal_stiffness: 1e7,
+        tangential_stiffness: 2e7 / 7.0,
+        normal_damping: 1e3,
+        tangential_damping: 0.0,
+    };
+    for law in [
+        LawSpec::Linear(linear),
+        LawSpec::OverlapArea(Default::default()),
+    ] {
+        let name = format!("{law:?}");
+        assert_eq!(run(law.clone(), false), run(law, true), "{name}");
+    }
+}

@@ -8,6 +8,7 @@
 use super::{World, MIN_CHUNK};
 use crate::contact::law::ContactLaw;
 use crate::math::Vec2;
+use crate::narrow_phase::disc_disc;
 use rayon::prelude::*;
 
 /// The state of one particle–particle contact after a step (aligned with the pair list).
@@ -151,6 +152,47 @@ pub struct WallForce {
 /// How many pairs ahead the pair pass asks for the second particle's world arcs.
 const PREFETCH_AHEAD: usize = 4;
 
+/// Pairs per work item of the pair pass (a plain loop each; never changes results).
+const PAIR_CHUNK: usize = 512;
+
+/// What the pair pass reports: the worst depth ratio and its pair slot, the failed
+/// geometries and the first failed slot (`usize::MAX` for none).
+type PassSummary = (f64, usize, u64, usize);
+
+/// The summary of no pairs.
+const NO_PAIRS: PassSummary = (0.0, usize::MAX, 0, usize::MAX);
+
+/// Two summaries as one: the larger ratio (ties to the lower slot), the failures summed, the
+/// lower first failure. Associative and commutative, so the result does not depend on how
+/// the pairs were split between threads.
+#[inline]
+fn merge_summaries(x: PassSummary, y: PassSummary) -> PassSummary {
+    let worst = if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
+        (y.0, y.1)
+    } else {
+        (x.0, x.1)
+    };
+    (worst.0, worst.1, x.2 + y.2, x.3.min(y.3))
+}
+
+impl PairForce {
+    /// The packed force of a pair's record (`lens` its lens arcs), zero when inactive.
+    #[inline]
+    fn of(r: &ContactRecord, pa: Vec2, pb: Vec2, lens: crate::narrow_phase::LensArcs) -> Self {
+        if r.active {
+            PairForce {
+                active: true,
+                lens,
+                force: r.force,
+                torque_a: (r.point - pa).cross(-r.force),
+                torque_b: (r.point - pb).cross(r.force),
+            }
+        } else {
+            PairForce::default()
+        }
+    }
+}
+
 impl World {
     /// Ask the cache for particle `i`'s world arcs (a hint: no effect on any result). The
     /// arcs of the pairs' second particles are where the pair pass waits on memory (the
@@ -292,79 +334,12 @@ impl World {
         gaps.resize(contacts.len(), PairGap::default());
         let mut forces = std::mem::take(&mut self.pair_force);
         forces.resize(contacts.len(), PairForce::default());
-        let this = &*self;
-        let motion = &this.motion;
-        let exhaustive = this.exhaustive;
-        let pairs = &this.neighbours.pairs;
-        let disc_fast = !law.needs_area();
-        // each pair writes its own record and history slot; the worst depth ratio is a max,
-        // which does not depend on the order of reduction (ties go to the lower pair slot)
-        // (worst ratio, its slot, failed geometries, the first failed slot)
-        let (worst_ratio, worst_slot, failed, first_failed) = contacts
-            .par_iter_mut()
-            .zip(history.par_iter_mut())
-            .zip(pairs.par_iter().zip(gaps.par_iter_mut()))
-            .zip(forces.par_iter_mut())
-            .with_min_len(MIN_CHUNK)
-            .enumerate()
-            .map(|(k, (((rec, hist), (pr, gap)), pf))| {
-                let (a, b) = (pr[0] as usize, pr[1] as usize);
-                if let Some(next) = pairs.get(k + PREFETCH_AHEAD) {
-                    this.prefetch_arcs(next[1] as usize);
-                }
-                let moved = motion[a] + motion[b];
-                if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
-                    // still provably apart: no contact, no spring (see [`PairGap`]); the
-                    // record, spring and packed force were cleared when the gap was found
-                    debug_assert!(!rec.active && *hist == 0.0 && !pf.active);
-                    return (0.0, k, 0, usize::MAX);
-                }
-                // the lens hint is read only with `touching` (polyarc_polyarc_near_hinted)
-                let hints = super::dispatch::PairHints {
-                    touching: pf.active && !exhaustive,
-                    lens: pf.lens,
-                };
-                let (r, h, ratio, apart, lens) =
-                    this.pair_contact(a, b, *hist, law, disc_fast, hints);
-                let margin = 1e-9 * (this.particles.bounding[a] + this.particles.bounding[b]);
-                let bound = apart * (1.0 - 1e-6) - margin;
-                *gap = if bound > 0.0 && bound.is_finite() {
-                    PairGap {
-                        bound,
-                        motion: moved,
-                    }
-                } else {
-                    PairGap::default()
-                };
-                let failed = r.failed;
-                *pf = if r.active {
-                    let p = &this.particles.pos;
-                    PairForce {
-                        active: true,
-                        lens,
-                        force: r.force,
-                        torque_a: (r.point - p[a]).cross(-r.force),
-                        torque_b: (r.point - p[b]).cross(r.force),
-                    }
-                } else {
-                    PairForce::default()
-                };
-                *rec = r;
-                *hist = h;
-                (ratio, k, failed as u64, if failed { k } else { usize::MAX })
-            })
-            .reduce(
-                || (0.0, usize::MAX, 0, usize::MAX),
-                |x, y| {
-                    let worst = if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
-                        (y.0, y.1)
-                    } else {
-                        (x.0, x.1)
-                    };
-                    (worst.0, worst.1, x.2 + y.2, x.3.min(y.3))
-                },
-            );
-        let worst = (worst_ratio, worst_slot);
+        let summary = if self.all_discs {
+            self.disc_pairs(law, &mut contacts, &mut history, &mut forces)
+        } else {
+            self.polyarc_pairs(law, &mut contacts, &mut history, &mut gaps, &mut forces)
+        };
+        let (worst_ratio, worst_slot, failed, first_failed) = summary;
         self.contacts = contacts;
         self.history = history;
         self.pair_gap = gaps;
@@ -374,11 +349,124 @@ impl World {
             let [a, b] = self.neighbours.pairs[first_failed];
             (a as usize, super::checks::Contactee::Particle(b as usize))
         });
-        self.max_depth_ratio = if worst.1 == usize::MAX || worst.0 <= 0.0 {
+        self.max_depth_ratio = if worst_slot == usize::MAX || worst_ratio <= 0.0 {
             (0.0, 0)
         } else {
-            (worst.0, self.neighbours.pairs[worst.1][0] as usize)
+            (worst_ratio, self.neighbours.pairs[worst_slot][0] as usize)
         };
+    }
+
+    /// The pair pass of a world of discs: disc–disc geometry straight from the centres and
+    /// radii, the law, the records, in one loop per chunk. What [`World::pair_contact`] does
+    /// for two discs, by the same operations: the same bits. Disc pairs never carry a gap
+    /// bound (`disc_disc` gives none) nor a lens, and their geometry cannot fail.
+    fn disc_pairs<L: ContactLaw + ?Sized>(
+        &self,
+        law: &L,
+        contacts: &mut [ContactRecord],
+        history: &mut [f64],
+        forces: &mut [PairForce],
+    ) -> PassSummary {
+        let pairs = &self.neighbours.pairs;
+        let p = &self.particles;
+        let with_area = law.needs_area();
+        contacts
+            .par_chunks_mut(PAIR_CHUNK)
+            .zip(history.par_chunks_mut(PAIR_CHUNK))
+            .zip(forces.par_chunks_mut(PAIR_CHUNK))
+            .enumerate()
+            .map(|(c, ((recs, hists), pfs))| {
+                let mut acc = NO_PAIRS;
+                let chunk = recs.iter_mut().zip(hists.iter_mut()).zip(pfs.iter_mut());
+                for (off, ((rec, hist), pf)) in chunk.enumerate() {
+                    let k = c * PAIR_CHUNK + off;
+                    let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
+                    let (xa, xb) = (p.pos[a], p.pos[b]);
+                    let Some(g) = disc_disc(xa, p.bounding[a], xb, p.bounding[b], with_area) else {
+                        *rec = ContactRecord::default();
+                        *hist = 0.0;
+                        *pf = PairForce::default();
+                        continue;
+                    };
+                    let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
+                    *pf = PairForce::of(&r, xa, xb, None);
+                    *rec = r;
+                    *hist = h;
+                    acc = merge_summaries(acc, (ratio, k, 0, usize::MAX));
+                }
+                acc
+            })
+            .reduce(|| NO_PAIRS, merge_summaries)
+    }
+
+    /// The pair pass of a world with polyarcs: skips the pairs still provably apart
+    /// ([`PairGap`]), hands each pair its hints from the last step, and records its gap bound
+    /// and lens for the next.
+    fn polyarc_pairs<L: ContactLaw + ?Sized>(
+        &self,
+        law: &L,
+        contacts: &mut [ContactRecord],
+        history: &mut [f64],
+        gaps: &mut [PairGap],
+        forces: &mut [PairForce],
+    ) -> PassSummary {
+        let motion = &self.motion;
+        let exhaustive = self.exhaustive;
+        let pairs = &self.neighbours.pairs;
+        let disc_fast = !law.needs_area();
+        contacts
+            .par_chunks_mut(PAIR_CHUNK)
+            .zip(history.par_chunks_mut(PAIR_CHUNK))
+            .zip(
+                gaps.par_chunks_mut(PAIR_CHUNK)
+                    .zip(forces.par_chunks_mut(PAIR_CHUNK)),
+            )
+            .enumerate()
+            .map(|(c, ((recs, hists), (gaps, pfs)))| {
+                let mut acc = NO_PAIRS;
+                let chunk = recs.iter_mut().zip(hists.iter_mut());
+                let chunk = chunk.zip(gaps.iter_mut().zip(pfs.iter_mut()));
+                for (off, ((rec, hist), (gap, pf))) in chunk.enumerate() {
+                    let k = c * PAIR_CHUNK + off;
+                    let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
+                    if let Some(next) = pairs.get(k + PREFETCH_AHEAD) {
+                        self.prefetch_arcs(next[1] as usize);
+                    }
+                    let moved = motion[a] + motion[b];
+                    if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
+                        // still provably apart: no contact, no spring (see [`PairGap`]); the
+                        // record, spring and packed force were cleared when the gap was found
+                        debug_assert!(!rec.active && *hist == 0.0 && !pf.active);
+                        continue;
+                    }
+                    // the lens hint is read only with `touching` (polyarc_polyarc_near_hinted)
+                    let hints = super::dispatch::PairHints {
+                        touching: pf.active && !exhaustive,
+                        lens: pf.lens,
+                    };
+                    let (r, h, ratio, apart, lens) =
+                        self.pair_contact(a, b, *hist, law, disc_fast, hints);
+                    let margin = 1e-9 * (self.particles.bounding[a] + self.particles.bounding[b]);
+                    let bound = apart * (1.0 - 1e-6) - margin;
+                    *gap = if bound > 0.0 && bound.is_finite() {
+                        PairGap {
+                            bound,
+                            motion: moved,
+                        }
+                    } else {
+                        PairGap::default()
+                    };
+                    let failed = r.failed;
+                    let pos = &self.particles.pos;
+                    *pf = PairForce::of(&r, pos[a], pos[b], lens);
+                    *rec = r;
+                    *hist = h;
+                    let first_failed = if failed { k } else { usize::MAX };
+                    acc = merge_summaries(acc, (ratio, k, failed as u64, first_failed));
+                }
+                acc
+            })
+            .reduce(|| NO_PAIRS, merge_summaries)
     }
 
     /// The particle–wall contacts of the candidates (in parallel, one slot each), then each

@@ -82,6 +82,22 @@ impl World {
         let Some(g) = geom else {
             return (ContactRecord::default(), 0.0, 0.0, gap, None);
         };
+        let (rec, history, ratio) = self.contact_of(a, b, &g, hist, law);
+        (rec, history, ratio, 0.0, lens)
+    }
+
+    /// A pair's contact from its geometry: the relative motion at the contact point, the law,
+    /// the record. Returns (record, new history, depth ratio).
+    #[inline(always)]
+    pub(super) fn contact_of<L: ContactLaw + ?Sized>(
+        &self,
+        a: usize,
+        b: usize,
+        g: &ContactGeometry,
+        hist: f64,
+        law: &L,
+    ) -> (ContactRecord, f64, f64) {
+        let p = &self.particles;
         let ra = g.point - p.pos[a];
         let rbv = g.point - p.pos[b];
         let va = p.vel[a] + ra.perp() * p.omega[a];
@@ -95,9 +111,9 @@ impl World {
             friction: self.params.friction,
             dt: self.params.dt,
         };
-        let f = law.force(&g, &motion, hist);
+        let f = law.force(g, &motion, hist);
         let force = g.normal * f.normal + t * f.tangential;
-        let ratio = g.depth / self.particles.half_width[a].min(self.particles.half_width[b]);
+        let ratio = g.depth / p.half_width[a].min(p.half_width[b]);
         (
             ContactRecord {
                 active: true,
@@ -113,8 +129,6 @@ impl World {
             },
             f.history,
             ratio,
-            0.0,
-            lens,
         )
     }
 

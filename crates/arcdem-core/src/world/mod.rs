@@ -325,8 +325,13 @@ impl World {
         self.check_scanned(scan) // non-finite, escaped, failed geometries, runaway overlaps
     }
 
-    /// The world arcs of every particle, and the motion bounds brought up to date.
+    /// The world arcs of every particle, and the motion bounds brought up to date. A world
+    /// of discs needs neither: disc–disc and disc–wall contacts use the centres, and disc
+    /// pairs never carry a gap bound (the only reader of the motion bounds).
     fn place_arcs(&mut self) {
+        if self.all_discs {
+            return;
+        }
         let stride = self.arc_stride;
         let n = self.particles.len();
         self.arcs.resize(n * stride, WorldArc::default());
@@ -339,7 +344,6 @@ impl World {
             self.last_pose.push((p.pos[i], p.angle[i]));
         }
         let shapes = &self.shapes;
-        let need_arcs = !self.all_discs;
         self.arcs
             .par_chunks_mut(stride)
             .zip(
@@ -353,9 +357,6 @@ impl World {
                 let (x, th) = (p.pos[i], p.angle[i]);
                 *moved += (x - last.0).norm() + p.bounding[i] * (th - last.1).abs();
                 *last = (x, th);
-                if !need_arcs {
-                    return;
-                }
                 let (s, c) = th.sin_cos();
                 let shape = &shapes[p.shape[i] as usize];
                 for (slot, arc) in out.iter_mut().zip(WorldArc::placed(shape, p.pos[i], c, s)) {
