@@ -69,7 +69,10 @@ pub(crate) struct PairGap {
 
 /// What the force sums need of a pair after a step, packed (a quarter of a
 /// [`ContactRecord`]'s bytes): the force on B and each particle's torque about its own centre,
-/// (x_c − x_A) × (−F) and (x_c − x_B) × F, computed as the sums used to compute them.
+/// `torque` = [(x_c − x_A) × (−F), (x_c − x_B) × F], computed as the sums used to compute
+/// them. An inactive pair's force and torques are +0.0, so that the force sums can add every
+/// pair without a branch: a sum that starts at +0.0 is never −0.0, and adding ±0.0 to it
+/// changes no bit.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct PairForce {
     pub(crate) active: bool,
@@ -77,8 +80,7 @@ pub(crate) struct PairForce {
     /// next step (temporal coherence, [`crate::narrow_phase::polyarc_polyarc_near_hinted`]).
     pub(crate) lens: crate::narrow_phase::LensArcs,
     pub(crate) force: Vec2,
-    pub(crate) torque_a: f64,
-    pub(crate) torque_b: f64,
+    pub(crate) torque: [f64; 2],
 }
 
 /// Per-wall sums of one step.
@@ -184,8 +186,10 @@ impl PairForce {
                 active: true,
                 lens,
                 force: r.force,
-                torque_a: (r.point - pa).cross(-r.force),
-                torque_b: (r.point - pb).cross(r.force),
+                torque: [
+                    (r.point - pa).cross(-r.force),
+                    (r.point - pb).cross(r.force),
+                ],
             }
         } else {
             PairForce::default()
@@ -605,19 +609,16 @@ impl ForceGather<'_> {
     pub(super) fn at(&self, i: usize) -> (Vec2, f64, u32) {
         let (mut fs, mut ms, mut count) = (Vec2::ZERO, 0.0, 0u32);
         if i + 1 < self.start.len() {
+            // every pair, active or not (an inactive one adds ±0.0: see [`PairForce`]), the
+            // side chosen by index and sign: no data-dependent branch
             for &e in &self.adjacency[self.start[i] as usize..self.start[i + 1] as usize] {
                 let c = &self.pairs[(e >> 1) as usize];
-                if !c.active {
-                    continue;
-                }
-                let (fi, mi) = if e & 1 == 1 {
-                    (c.force, c.torque_b)
-                } else {
-                    (-c.force, c.torque_a)
-                };
-                fs += fi;
-                ms += mi;
-                count += 1;
+                let side = (e & 1) as usize;
+                // ×(−1) negates exactly, as −F does
+                let sign = [-1.0, 1.0][side];
+                fs += c.force * sign;
+                ms += c.torque[side];
+                count += c.active as u32;
             }
         }
         if i + 1 < self.wall_start.len() {
