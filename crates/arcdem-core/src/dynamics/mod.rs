@@ -43,10 +43,12 @@ impl LocalDamping {
 /// F_d for one degree of freedom: −α|F| sign(v) (0 when v = 0).
 #[inline]
 pub fn local_damping_force(alpha: f64, force: f64, velocity: f64) -> f64 {
-    if velocity > 0.0 {
-        -alpha * force.abs()
-    } else if velocity < 0.0 {
-        alpha * force.abs()
+    // the magnitude α|F| given the sign opposite to v's, with no branch on that sign (which
+    // is unpredictable): −(α|F|) is bit for bit (−α)|F|, as rounding is symmetric in sign;
+    // v = ±0 (and NaN) give 0
+    let magnitude = alpha * force.abs();
+    if velocity.abs() > 0.0 {
+        magnitude.copysign(-velocity)
     } else {
         0.0
     }
@@ -59,4 +61,47 @@ pub fn particle_time_scale(mass: f64, inertia: f64, bounding_radius: f64, k: f64
     (mass / k)
         .sqrt()
         .min((inertia / (k * bounding_radius * bounding_radius)).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::local_damping_force;
+
+    /// The branch-free form is −α|F| sign(v) bit for bit, as the three-way branch wrote it:
+    /// over random values of both signs, zeros of both signs, and tiny and huge magnitudes.
+    #[test]
+    fn local_damping_is_minus_alpha_abs_f_sign_v_bit_for_bit() {
+        let reference = |alpha: f64, f: f64, v: f64| {
+            if v > 0.0 {
+                -alpha * f.abs()
+            } else if v < 0.0 {
+                alpha * f.abs()
+            } else {
+                0.0
+            }
+        };
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let mantissa = (x >> 11) as f64 / (1u64 << 53) as f64;
+            let exponent = ((x & 0x3f) as i32) - 40;
+            let value = mantissa * 2f64.powi(exponent);
+            match x % 7 {
+                0 => 0.0,
+                1 => -0.0,
+                _ if x & 0x40 == 0 => -value,
+                _ => value,
+            }
+        };
+        for _ in 0..100_000 {
+            let (alpha, f, v) = (next().abs().min(1.0), next(), next());
+            assert_eq!(
+                local_damping_force(alpha, f, v).to_bits(),
+                reference(alpha, f, v).to_bits(),
+                "α {alpha:e}, F {f:e}, v {v:e}"
+            );
+        }
+    }
 }
