@@ -180,54 +180,18 @@ fn a_particle_turned_between_steps_is_seen_by_the_pair_skip() {
 
 /// A world of discs takes its own pair pass (no shape lookups, no motion bounds, no arcs); a
 /// world whose shape list also holds an oval takes the general one, which reaches disc pairs
-/// through the shape lookup. Both give the same state bit for bit, with the linear law (no
-/// areas) and the overlap-area law (lens areas), through a pour onto walls with rebuilds.
+/// through the shape lookup. Both give the same state bit for bit on 1 and 2 threads, with
+/// the linear law (no areas) and the overlap-area law (lens areas), through a pour of 600
+/// discs onto walls with rebuilds (over a thousand pairs: several chunks of the pass); and
+/// the linear-law state is the one the code before the disc pass gave ([`DISC_GOLDEN_HASH`]).
 #[test]
 fn the_disc_pair_pass_is_the_general_path_bit_for_bit() {
-    let run = |law: LawSpec, unused_oval: bool| {
-        let mut shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
-            .map(|r| arcdem_core::shape::Polyarc::disc(r).unwrap())
-            .to_vec();
-        if unused_oval {
-            shapes.push(oval(2e-3));
-        }
-        let mut w = World::new(shapes, law.build().unwrap(), settling_params());
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        for r in 0..12 {
-            for c in 0..20 {
-                let k = w.add_particle(
-                    [0, 1, 2, 2][(r * 20 + c) % 4],
-                    // the 4 mm discs stacked in columns 3.9 mm apart: pressed from the start
-                    Vec2::new(3.9e-3 * (c as f64 + 0.6), 3.9e-3 * (r as f64 + 0.6)),
-                    rng.gen_range(0.0..6.3),
-                    7800.0,
-                );
-                w.particles.vel[k] = Vec2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
-                w.particles.omega[k] = rng.gen_range(-50.0..50.0);
-            }
-        }
-        w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
-        w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
-        w.add_wall(Wall::new(
-            Vec2::new(0.0845, 0.0),
-            Vec2::new(-1.0, 0.0),
-            0.176,
-        ));
-        let (mut hashes, mut touched) = (Vec::new(), 0);
-        for k in 0..20_000 {
-            w.step().unwrap();
-            touched += w.active_contacts();
-            if k % 1_000 == 999 {
-                hashes.push(w.state_hash());
-            }
-        }
-        assert!(
-            touched > 50_000,
-            "the test must exercise contacts ({touched})"
-        );
-        assert!(w.neighbours.builds > 1, "and rebuilds");
-        let records: Vec<_> = w.contacts.iter().map(|c| format!("{c:?}")).collect();
-        (hashes, records)
+    let run = |law: LawSpec, unused_oval: bool, threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| disc_pour(law, unused_oval))
     };
     // stiff enough for 1 m/s impacts of steel discs (the default 10⁵ N/m² is not)
     let linear = arcdem_core::contact::law::LinearSpringDashpot {
@@ -241,6 +205,72 @@ fn the_disc_pair_pass_is_the_general_path_bit_for_bit() {
         LawSpec::OverlapArea(Default::default()),
     ] {
         let name = format!("{law:?}");
-        assert_eq!(run(law.clone(), false), run(law, true), "{name}");
+        let fast = run(law.clone(), false, 1);
+        assert_eq!(fast, run(law.clone(), true, 2), "{name}: the general path");
+        assert_eq!(fast, run(law.clone(), false, 2), "{name}: 2 threads");
+        if matches!(law, LawSpec::Linear(_)) {
+            let last = *fast.0.last().unwrap();
+            assert_eq!(
+                last, DISC_GOLDEN_HASH,
+                "disc golden state: got {last:#018x}"
+            );
+        }
     }
+}
+
+/// The state hash of [`disc_pour`] with the linear law after 20 000 steps, from the code
+/// before the disc pair pass (commit e36e19c) and unchanged by it.
+const DISC_GOLDEN_HASH: u64 = 0x174a_71f1_11ff_2366;
+
+/// 600 discs of radii 2 and 1.9 mm on a touching checkerboard, with random velocities and
+/// spins, settling onto a floor between two walls for 20 000 steps: the state hash every 1 000 steps,
+/// and the contact records at the end.
+fn disc_pour(law: LawSpec, unused_oval: bool) -> (Vec<u64>, Vec<String>) {
+    let mut shapes: Vec<_> = [2e-3, 1.9e-3]
+        .map(|r| arcdem_core::shape::Polyarc::disc(r).unwrap())
+        .to_vec();
+    if unused_oval {
+        shapes.push(oval(2e-3));
+    }
+    let mut w = World::new(shapes, law.build().unwrap(), settling_params());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for r in 0..30 {
+        for c in 0..20 {
+            let k = w.add_particle(
+                (r + c) % 2,
+                // a checkerboard of radii 2 and 1.9 mm 3.9 mm apart: every neighbour touching
+                Vec2::new(3.9e-3 * (c as f64 + 0.6), 3.9e-3 * (r as f64 + 0.6)),
+                rng.gen_range(0.0..6.3),
+                7800.0,
+            );
+            w.particles.vel[k] = Vec2::new(rng.gen_range(-0.2..0.2), rng.gen_range(-0.2..0.2));
+            w.particles.omega[k] = rng.gen_range(-20.0..20.0);
+        }
+    }
+    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
+    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
+    w.add_wall(Wall::new(
+        Vec2::new(0.0845, 0.0),
+        Vec2::new(-1.0, 0.0),
+        0.176,
+    ));
+    let (mut hashes, mut touched) = (Vec::new(), 0);
+    for k in 0..20_000 {
+        w.step().unwrap();
+        touched += w.active_contacts();
+        if k % 1_000 == 999 {
+            hashes.push(w.state_hash());
+        }
+    }
+    assert!(
+        touched > 1_000_000,
+        "the test must exercise contacts ({touched})"
+    );
+    assert!(w.neighbours.builds > 1, "and rebuilds");
+    assert!(
+        w.neighbours.pairs.len() > 1024,
+        "and several chunks of pairs"
+    );
+    let records: Vec<_> = w.contacts.iter().map(|c| format!("{c:?}")).collect();
+    (hashes, records)
 }

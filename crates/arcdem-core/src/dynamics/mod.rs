@@ -40,9 +40,10 @@ impl LocalDamping {
     }
 }
 
-/// F_d for one degree of freedom: −α|F| sign(v) (0 when v = 0).
+/// F_d for one degree of freedom: −α|F| sign(v) (0 when v = 0 or NaN), for α ≥ 0.
 #[inline]
 pub fn local_damping_force(alpha: f64, force: f64, velocity: f64) -> f64 {
+    debug_assert!(!(alpha < 0.0), "local damping α = {alpha} < 0");
     // the magnitude α|F| given the sign opposite to v's, with no branch on that sign (which
     // is unpredictable): −(α|F|) is bit for bit (−α)|F|, as rounding is symmetric in sign;
     // v = ±0 (and NaN) give 0
@@ -68,7 +69,8 @@ mod tests {
     use super::local_damping_force;
 
     /// The branch-free form is −α|F| sign(v) bit for bit, as the three-way branch wrote it:
-    /// over random values of both signs, zeros of both signs, and tiny and huge magnitudes.
+    /// over random values of both signs, zeros of both signs, infinities, subnormals, NaN,
+    /// and tiny and huge magnitudes (α in [0, 1], zero included).
     #[test]
     fn local_damping_is_minus_alpha_abs_f_sign_v_bit_for_bit() {
         let reference = |alpha: f64, f: f64, v: f64| {
@@ -88,19 +90,25 @@ mod tests {
             let mantissa = (x >> 11) as f64 / (1u64 << 53) as f64;
             let exponent = ((x & 0x3f) as i32) - 40;
             let value = mantissa * 2f64.powi(exponent);
-            match x % 7 {
+            match x % 16 {
                 0 => 0.0,
                 1 => -0.0,
+                2 => f64::INFINITY,
+                3 => f64::NEG_INFINITY,
+                4 => 5e-324 * (1 + (x >> 40) % 1000) as f64, // subnormal
+                5 => f64::NAN,
                 _ if x & 0x40 == 0 => -value,
                 _ => value,
             }
         };
         for _ in 0..100_000 {
             let (alpha, f, v) = (next().abs().min(1.0), next(), next());
-            assert_eq!(
-                local_damping_force(alpha, f, v).to_bits(),
-                reference(alpha, f, v).to_bits(),
-                "α {alpha:e}, F {f:e}, v {v:e}"
+            let (got, want) = (local_damping_force(alpha, f, v), reference(alpha, f, v));
+            // a NaN force gives a NaN either way (its sign bit is not specified)
+            let same = got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan());
+            assert!(
+                same,
+                "α {alpha:e}, F {f:e}, v {v:e}: {got:e} against {want:e}"
             );
         }
     }

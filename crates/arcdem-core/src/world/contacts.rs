@@ -165,8 +165,9 @@ type PassSummary = (f64, usize, u64, usize);
 const NO_PAIRS: PassSummary = (0.0, usize::MAX, 0, usize::MAX);
 
 /// Two summaries as one: the larger ratio (ties to the lower slot), the failures summed, the
-/// lower first failure. Associative and commutative, so the result does not depend on how
-/// the pairs were split between threads.
+/// lower first failure. Associative and commutative (for ratios that are not NaN; a NaN
+/// ratio is never taken over a number, and a NaN depth stops the step anyway), so the result
+/// does not depend on how the pairs were split between threads.
 #[inline]
 fn merge_summaries(x: PassSummary, y: PassSummary) -> PassSummary {
     let worst = if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
@@ -614,7 +615,8 @@ impl ForceGather<'_> {
             for &e in &self.adjacency[self.start[i] as usize..self.start[i + 1] as usize] {
                 let c = &self.pairs[(e >> 1) as usize];
                 let side = (e & 1) as usize;
-                // ×(−1) negates exactly, as −F does
+                // ×(−1) negates exactly, as −F does (but for a NaN's sign bit: such a step
+                // stops at the non-finite check anyway)
                 let sign = [-1.0, 1.0][side];
                 fs += c.force * sign;
                 ms += c.torque[side];

@@ -145,7 +145,8 @@ pub struct World {
     pair_force: Vec<PairForce>,
     /// Per particle: a running upper bound on how far any point of it has moved (m), the sum
     /// of |Δx| + R |Δθ| between consecutive steps (R its bounding radius). Covers any change
-    /// of a pose between steps, including one made from outside [`World::step`].
+    /// of a pose between steps, including one made from outside [`World::step`]. Not kept in
+    /// a world of discs (`all_discs`), whose pairs never carry a gap bound.
     motion: Vec<f64>,
     /// Per particle: position and angle when `motion` was last brought up to date.
     last_pose: Vec<(Vec2, f64)>,
@@ -159,7 +160,8 @@ pub struct World {
     arcs: Vec<WorldArc>,
     arc_stride: usize,
     /// Every shape is a disc: the world arcs are never read (disc–disc and disc–wall use the
-    /// centre), so they are not placed. Fixed with the shapes, like `arc_stride`.
+    /// centre), so they are not placed, the motion bounds are not kept, and the pair pass is
+    /// the disc loop. Fixed with the shapes, like `arc_stride`.
     all_discs: bool,
     /// Some shape is a disc: without any, the pair pass never looks at the shapes (every
     /// pair takes the polyarc path). Fixed with the shapes.
