@@ -141,7 +141,21 @@ enum Command {
 }
 
 fn main() {
-    match real_main() {
+    // The whole command runs on a worker of one pool (RAYON_NUM_THREADS threads, else one per
+    // core), as `arcdem bench` does, so that the thread that steps the world takes part in
+    // every parallel pass instead of handing each to the pool and sleeping until it is done
+    // (a hand-over and a wake-up per pass, several per step). On this 2-core machine the
+    // effect is within its noise (docs/performance.md, "Run times"). Results do not depend on
+    // the threads (the state is bitwise the same for any count).
+    let pool = rayon::ThreadPoolBuilder::new()
+        .stack_size(16 << 20) // the main thread's 8 MB and then some, for deep parses
+        .thread_name(|k| format!("arcdem-{k}"))
+        .build();
+    let result = match pool {
+        Ok(pool) => pool.install(real_main),
+        Err(_) => real_main(), // no pool could be built: the global one, as before
+    };
+    match result {
         Ok(code) => std::process::exit(code),
         Err(e) => {
             eprintln!("error: {e:#}");
