@@ -555,7 +555,7 @@ fn closed(
 /// is all a depth-based law such as the linear spring–dashpot needs. The contact point is the
 /// lens centroid when the area is computed, otherwise the middle of the overlap on the centre
 /// line.
-#[inline]
+#[inline(always)]
 pub fn disc_disc(ca: Vec2, ra: f64, cb: Vec2, rb: f64, with_area: bool) -> Option<ContactGeometry> {
     let d = cb - ca;
     let d2 = d.norm2();
