@@ -17,7 +17,7 @@ struct Crossing {
 
 /// Intersections of the circles of arcs `ai` and `bj` that lie on both arcs. Returns false
 /// when a crossing had to be dropped because `out` is full.
-#[inline]
+#[inline(always)]
 fn arc_arc_crossings(
     ai: &WorldArc,
     ia: usize,

@@ -250,6 +250,7 @@ impl Region {
     /// |u1 − u0| = 2 sin(θ/2) and |u1 + u0| = 2 |cos(θ/2)|. Pieces under 35° (nearly all: the
     /// overlaps of touching grains are small) take the area and centroid from the series of
     /// [`crate::math::segment_series`]; larger ones from θ by one atan2.
+    #[inline(always)]
     fn segment(&mut self, arc: &WorldArc, u0: Vec2, u1: Vec2, far_side: bool) {
         let (cr, dt) = (u0.cross(u1), u0.dot(u1));
         let sin_half = 0.5 * (u1 - u0).norm();
