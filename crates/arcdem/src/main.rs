@@ -153,7 +153,10 @@ fn main() {
         .build();
     let result = match pool {
         Ok(pool) => pool.install(real_main),
-        Err(_) => real_main(), // no pool could be built: the global one, as before
+        Err(e) => {
+            eprintln!("warning: no thread pool could be built ({e}); using rayon's global one");
+            real_main()
+        }
     };
     match result {
         Ok(code) => std::process::exit(code),
