@@ -20,6 +20,26 @@ proptest! {
     }
 }
 
+/// A floor at y = 0 and walls at x = 0 and x = 84.5 mm (wall friction 0.176).
+fn add_container(w: &mut World) {
+    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
+    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
+    w.add_wall(Wall::new(
+        Vec2::new(0.0845, 0.0),
+        Vec2::new(-1.0, 0.0),
+        0.176,
+    ));
+}
+
+/// `f` run on a pool of `threads` threads.
+fn on_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 fn falling_pack() -> World {
     let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3].map(oval).to_vec();
     let mut w = World::new(
@@ -40,23 +60,13 @@ fn falling_pack() -> World {
             w.particles.vel[k] = Vec2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
         }
     }
-    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
-    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
-    w.add_wall(Wall::new(
-        Vec2::new(0.0845, 0.0),
-        Vec2::new(-1.0, 0.0),
-        0.176,
-    ));
+    add_container(&mut w);
     w
 }
 
 /// `falling_pack` after 20 000 steps on `threads` threads: (state hash, Verlet builds).
 fn pour_20000_steps(threads: usize) -> (u64, u64) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    on_threads(threads, || {
         let mut w = falling_pack();
         let mut touched = 0;
         for _ in 0..20_000 {
@@ -187,11 +197,7 @@ fn a_particle_turned_between_steps_is_seen_by_the_pair_skip() {
 #[test]
 fn the_disc_pair_pass_is_the_general_path_bit_for_bit() {
     let run = |law: LawSpec, unused_oval: bool, threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| disc_pour(law, unused_oval))
+        on_threads(threads, || disc_pour(law, unused_oval))
     };
     // stiff enough for 1 m/s impacts of steel discs (the default 10⁵ N/m² is not)
     let linear = arcdem_core::contact::law::LinearSpringDashpot {
@@ -247,13 +253,7 @@ fn disc_pour(law: LawSpec, unused_oval: bool) -> (Vec<u64>, Vec<String>) {
             w.particles.omega[k] = rng.gen_range(-20.0..20.0);
         }
     }
-    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
-    w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
-    w.add_wall(Wall::new(
-        Vec2::new(0.0845, 0.0),
-        Vec2::new(-1.0, 0.0),
-        0.176,
-    ));
+    add_container(&mut w);
     let (mut hashes, mut touched) = (Vec::new(), 0);
     for k in 0..20_000 {
         w.step().unwrap();

@@ -205,7 +205,9 @@ impl World {
     #[inline]
     fn prefetch_arcs(&self, i: usize) {
         #[cfg(target_arch = "x86_64")]
-        if !self.all_discs {
+        {
+            // a world of discs places no arcs (and never comes here: `disc_pairs`), so
+            // `get` finds none
             let start = i * self.arc_stride;
             if let Some(arcs) = self.arcs.get(start..start + self.arc_stride) {
                 let bytes = std::mem::size_of_val(arcs);

@@ -47,11 +47,11 @@ impl World {
         }
         let mut gap = 0.0;
         let mut lens = None;
-        // a disc's bounding radius is its radius (`bounding` is copied from the shape)
-        let both_discs = self.all_discs
-            || (self.any_discs
-                && self.shapes[p.shape[a] as usize].is_disc()
-                && self.shapes[p.shape[b] as usize].is_disc());
+        // a disc's bounding radius is its radius (`bounding` is copied from the shape); a
+        // world of discs only never comes here (its pairs take `disc_pairs`)
+        let both_discs = self.any_discs
+            && self.shapes[p.shape[a] as usize].is_disc()
+            && self.shapes[p.shape[b] as usize].is_disc();
         let geom: Option<ContactGeometry> = if both_discs {
             disc_disc(p.pos[a], p.bounding[a], p.pos[b], p.bounding[b], !disc_fast)
         } else {
