@@ -7,7 +7,8 @@
 #   e.g. git worktree add /tmp/old HEAD~1 && (cd /tmp/old && cargo build --release) &&
 #        scripts/bench_ab.sh /tmp/old/target/release/arcdem target/release/arcdem oval10k 3000 3
 #
-# Prints one line per pair of runs: the two rates (M particle-steps/s) and new/old.
+# Prints one line per pair of runs: the two rates (M particle-steps/s), new/old, and whether the
+# two final states are the same bits (when both builds print `state_hash`).
 set -eu
 old=$1; new=$2; wl=${3:-oval10k}; steps=${4:-2000}; reps=${5:-3}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
@@ -17,5 +18,9 @@ for r in $(seq "$reps"); do
   "$new" bench --workload "$wl" --threads 1 --steps "$steps" --warmup 300 --json > "$tmp/new.json" &
   wait
   o=$(rate "$tmp/old.json"); n=$(rate "$tmp/new.json")
-  echo "pair $r: old $o new $n new/old $(python3 -c "print('%.3f' % ($n / $o))")"
+  # the final states' hashes, where both builds report one (arcdem ≥ 2026-12-20)
+  bits=$(python3 -c 'import json,sys
+h = [json.load(open(f)).get("state_hash") for f in sys.argv[1:]]
+print("" if None in h else ("same bits" if h[0] == h[1] else "DIFFERENT BITS %s %s" % tuple(h)))' "$tmp/old.json" "$tmp/new.json")
+  echo "pair $r: old $o new $n new/old $(python3 -c "print('%.3f' % ($n / $o))") $bits"
 done

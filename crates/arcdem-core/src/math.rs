@@ -184,23 +184,7 @@ pub fn theta_minus_sin(t: f64) -> f64 {
 /// = 2 r / (3 P) then need neither θ nor a trigonometric call (docs/theory.md §1.4).
 #[inline]
 pub fn segment_series(x: f64) -> f64 {
-    const D: [f64; 15] = [
-        2.0 / 3.0,
-        1.0 / 5.0,
-        3.0 / 28.0,
-        5.0 / 72.0,
-        35.0 / 704.0,
-        63.0 / 1664.0,
-        77.0 / 2560.0,
-        429.0 / 17408.0,
-        6435.0 / 311296.0,
-        12155.0 / 688128.0,
-        46189.0 / 3014656.0,
-        88179.0 / 6553600.0,
-        676039.0 / 56623104.0,
-        1300075.0 / 121634816.0,
-        5014575.0 / 520093696.0,
-    ];
+    const D: [f64; 15] = SEGMENT_SERIES;
     let (x2, x4) = (x * x, x * x * (x * x));
     let x8 = x4 * x4;
     let e = |k: usize| D[k] + D[k + 1] * x;
@@ -210,6 +194,26 @@ pub fn segment_series(x: f64) -> f64 {
     let f3 = e(12) + D[14] * x2;
     (f0 + f1 * x4) + (f2 + f3 * x4) * x8
 }
+
+/// The coefficients d_k of [`segment_series`] (also summed two lanes at a time, in the same
+/// order, by the narrow phase's lens kernel).
+pub(crate) const SEGMENT_SERIES: [f64; 15] = [
+    2.0 / 3.0,
+    1.0 / 5.0,
+    3.0 / 28.0,
+    5.0 / 72.0,
+    35.0 / 704.0,
+    63.0 / 1664.0,
+    77.0 / 2560.0,
+    429.0 / 17408.0,
+    6435.0 / 311296.0,
+    12155.0 / 688128.0,
+    46189.0 / 3014656.0,
+    88179.0 / 6553600.0,
+    676039.0 / 56623104.0,
+    1300075.0 / 121634816.0,
+    5014575.0 / 520093696.0,
+];
 
 #[cfg(test)]
 mod series_tests {

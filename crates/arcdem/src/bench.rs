@@ -31,6 +31,9 @@ pub struct BenchResult {
     /// Peak resident memory of the process (VmHWM, Linux) divided by the particle count (bytes);
     /// null where /proc is not available. Includes the program and the loaded input file.
     pub peak_memory_bytes_per_particle: Option<f64>,
+    /// [`World::state_hash`] after the last step, as 16 hex digits: equal for two builds or
+    /// thread counts that computed the same bits (an optimisation must not change it).
+    pub state_hash: String,
 }
 
 /// Peak resident set size of this process (bytes), from /proc/self/status (Linux).
@@ -289,6 +292,7 @@ pub fn run(
             wall_time_s: wall,
             neighbour_rebuilds: w.neighbours.builds - builds0,
             peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
+            state_hash: format!("{:016x}", w.state_hash()),
         })
     })
 }

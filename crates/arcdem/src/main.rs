@@ -322,8 +322,8 @@ fn real_main() -> Result<i32> {
                 println!("{}", serde_json::to_string(&r)?);
             } else {
                 println!(
-                    "{}: {} particles, {} threads: {:.3e} particle-steps/s, {:.2} contacts per particle, {} rebuilds",
-                    r.workload, r.particles, r.threads, r.particle_steps_per_second, r.contacts_per_particle, r.neighbour_rebuilds
+                    "{}: {} particles, {} threads: {:.3e} particle-steps/s, {:.2} contacts per particle, {} rebuilds, state {}",
+                    r.workload, r.particles, r.threads, r.particle_steps_per_second, r.contacts_per_particle, r.neighbour_rebuilds, r.state_hash
                 );
             }
             Ok(0)

@@ -1338,6 +1338,7 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
             "wall_time_s",
             "neighbour_rebuilds",
             "peak_memory_bytes_per_particle",
+            "state_hash",
         ],
         workload,
     );
@@ -1363,6 +1364,21 @@ fn bench_prints_json() {
     assert!(o["particles"].as_u64().unwrap() > 10_000);
     let zo = o["contacts_per_particle"].as_f64().unwrap();
     assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
+    // the final state's hash: 16 hex digits, the same on two threads (the bits are)
+    let hash = o["state_hash"].as_str().unwrap();
+    assert!(
+        hash.len() == 16 && hash.chars().all(|c| c.is_ascii_hexdigit()),
+        "{hash}"
+    );
+    let out = arcdem()
+        .args(["bench", "--workload", "oval10k", "--json", "--threads", "2"])
+        .args(["--steps", "5", "--warmup", "1"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let two: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(two["threads"], 2);
+    assert_eq!(two["state_hash"].as_str(), Some(hash), "1 and 2 threads");
 }
 
 /// `--dry-run` checks what a run would check and writes nothing: the paper preset's specimen

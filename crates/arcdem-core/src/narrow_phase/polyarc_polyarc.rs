@@ -233,7 +233,7 @@ pub fn polyarc_polyarc_near_hinted(
 /// tolerances. Equals `fold(0.0, f64::max)` for non-NaN radii; written as a select, which
 /// compiles to plain maxima.
 #[inline]
-fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
+pub(super) fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
     let mut m = 0.0;
     for w in a.iter().chain(b) {
         m = if w.r > m { w.r } else { m };
@@ -260,6 +260,17 @@ fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
 #[inline]
 fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<ContactGeometry> {
     certified_lens_with(a, b, i, j, true)
+}
+
+/// [`certified_lens`], for the tests of the two-lane kernel.
+#[cfg(test)]
+pub(super) fn certified_lens_for_tests(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    i: usize,
+    j: usize,
+) -> Option<ContactGeometry> {
+    certified_lens(a, b, i, j)
 }
 
 /// [`certified_lens`], with or without the direction-cone test (the tests count the lenses
@@ -291,34 +302,37 @@ fn certified_lens_with(
     let m = (e + x) * 0.5;
     let rho = 0.5 * chord * (1.0 + 1e-6) + 1e-8 * scale;
     // `w` misses D: its circle does (D's centre is farther than ρ from it), or its normal
-    // range misses the cone of directions from its centre to the points of D (half-angle
-    // ψ, sin ψ = ρ/dist): two arcs of directions, each under π, are apart when neither holds
-    // an end of the other
+    // range misses the cone of directions from its centre to the points of D (axis
+    // d = m − c, half-angle ψ with sin ψ = ρ/|d| < 1/2). A range R of span under π meets
+    // that cone exactly when d lies in R or an end u of R lies within ψ of d, i.e.
+    // u·d ≥ |d| cos ψ = √(|d|² − ρ²): for u·d > 0, (u·d)² ≥ |d|² − ρ² (docs/theory.md §1.4,
+    // "Temporal coherence"). No root nor division; the test says "meets" for a relative
+    // 10⁻¹² more than that (round-off of the products), and ρ's own margins cover the
+    // round-off of the crossings, as before.
     let misses = |w: &WorldArc| {
         let d = m - w.c;
-        // squared first (no root for most arcs; the margins dwarf the round-off)
         let d2 = d.norm2();
         let (out, inn) = (w.r + rho, w.r - rho);
         if (d2 > out * out) | ((inn > 0.0) & (d2 < inn * inn)) {
             return true;
         }
-        let dist = d2.sqrt();
-        if !cone || !(dist > 2.0 * rho) || !(w.span < pi) {
+        if !cone || !(d2 > 4.0 * rho * rho) || !(w.span < pi) {
             return false;
         }
-        let v = d / dist;
-        let sn = rho / dist;
-        let cs = (1.0 - sn * sn).sqrt();
-        let (lo, hi) = (v * cs - v.perp() * sn, v * cs + v.perp() * sn);
-        let in_cone = |u: Vec2| (lo.cross(u) >= 0.0) & (u.cross(hi) >= 0.0);
-        !(w.contains(lo) | w.contains(hi) | in_cone(w.s) | in_cone(w.e))
+        let cos2 = (d2 - rho * rho) * (1.0 - 1e-12);
+        let near = |u: Vec2| {
+            let k = u.dot(d);
+            (k > 0.0) & (k * k >= cos2)
+        };
+        !(w.contains(d) | near(w.s) | near(w.e))
     };
     let others_a = a.iter().enumerate().all(|(k, w)| k == i || misses(w));
     let others_b = b.iter().enumerate().all(|(k, w)| k == j || misses(w));
     if !(others_a && others_b) {
         return None;
     }
-    lens(a, b, &cr[0], &cr[1], scale)?
+    // the chord is the lens's own (|x − e| = |rperp(±(x − e))|, the same bits)
+    lens_with_chord(a, b, &cr[0], &cr[1], scale, Some(chord))?
 }
 
 /// A separation of two bodies that the centre line does not separate (0 when none is found):
@@ -492,6 +506,20 @@ fn lens(
     c1: &Crossing,
     scale: f64,
 ) -> Option<Option<ContactGeometry>> {
+    lens_with_chord(a, b, c0, c1, scale, None)
+}
+
+/// [`lens`], given the chord |p(c1) − p(c0)| on A when the caller has it already (the same
+/// value, one square root less on the way to the normal).
+#[inline]
+fn lens_with_chord(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    c0: &Crossing,
+    c1: &Crossing,
+    scale: f64,
+    known_chord: Option<f64>,
+) -> Option<Option<ContactGeometry>> {
     if c0.a.arc != c1.a.arc || c0.b.arc != c1.b.arc || c0.entering == c1.entering {
         return None;
     }
@@ -508,7 +536,9 @@ fn lens(
     let tol = 1e-12 * scale;
     // from zero, as the general path sums it (a −0.0 component becomes +0.0 there)
     let ln = Vec2::ZERO + (exit.a.p - entry.a.p).rperp();
-    let chord = ln.norm();
+    // x² + y² = y² + x² and (−x)² = x²: a known |p1 − p0| is ln's norm bit for bit
+    let chord = known_chord.unwrap_or_else(|| ln.norm());
+    debug_assert_eq!(chord.to_bits(), ln.norm().to_bits());
     if chord <= tol {
         // touching at a point found twice (the general path keeps one crossing), or grazing
         return Some(None);

@@ -384,9 +384,9 @@ impl Region {
     pub fn finish(&self) -> (f64, Vec2) {
         let v = &self.verts[..];
         let (mut pa, mut pm) = (0.0, Vec2::ZERO);
-        for i in 0..v.len() {
-            let a = v[i];
-            let b = v[(i + 1) % v.len()];
+        // each vertex with the next, the last with the first (no integer division)
+        let next = v.iter().skip(1).chain(v.first());
+        for (&a, &b) in v.iter().zip(next) {
             let cr = a.cross(b);
             pa += cr;
             pm += (a + b) * cr;

@@ -8,7 +8,8 @@
 use super::{World, MIN_CHUNK};
 use crate::contact::law::ContactLaw;
 use crate::math::Vec2;
-use crate::narrow_phase::disc_disc;
+use crate::narrow_phase::{certified_lens_x2, disc_disc, ContactGeometry, LensLane};
+use arrayvec::ArrayVec;
 use rayon::prelude::*;
 
 /// The state of one particle–particle contact after a step (aligned with the pair list).
@@ -431,6 +432,9 @@ impl World {
             .enumerate()
             .map(|(c, ((recs, hists), (gaps, pfs)))| {
                 let mut acc = NO_PAIRS;
+                let mut lenses = ArrayVec::new();
+                self.certified_lenses(c * PAIR_CHUNK, gaps, pfs, &mut lenses);
+                let mut lenses = lenses.iter().peekable();
                 let chunk = recs.iter_mut().zip(hists.iter_mut());
                 let chunk = chunk.zip(gaps.iter_mut().zip(pfs.iter_mut()));
                 for (off, ((rec, hist), (gap, pf))) in chunk.enumerate() {
@@ -446,13 +450,21 @@ impl World {
                         debug_assert!(!rec.active && *hist == 0.0 && !pf.active);
                         continue;
                     }
+                    // the lens certified two at a time, if this pair's was: what
+                    // `pair_contact` would find (see `certified_lenses`)
+                    let certified = lenses.next_if(|l| l.0 as usize == off).map(|l| l.1);
                     // the lens hint is read only with `touching` (polyarc_polyarc_near_hinted)
                     let hints = super::dispatch::PairHints {
                         touching: pf.active && !exhaustive,
                         lens: pf.lens,
                     };
-                    let (r, h, ratio, apart, lens) =
-                        self.pair_contact(a, b, *hist, law, disc_fast, hints);
+                    let (r, h, ratio, apart, lens) = match certified {
+                        Some(g) => {
+                            let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
+                            (r, h, ratio, 0.0, pf.lens)
+                        }
+                        None => self.pair_contact(a, b, *hist, law, disc_fast, hints),
+                    };
                     let margin = 1e-9 * (self.particles.bounding[a] + self.particles.bounding[b]);
                     let bound = apart * (1.0 - 1e-6) - margin;
                     *gap = if bound > 0.0 && bound.is_finite() {
@@ -474,6 +486,57 @@ impl World {
                 acc
             })
             .reduce(|| NO_PAIRS, merge_summaries)
+    }
+
+    /// The lenses of a chunk's pairs (slot `first` onwards, with their gap bounds and last
+    /// packed forces) that the two-lane kernel certifies ([`crate::narrow_phase::certified_lens_x2`],
+    /// docs/performance.md "Two lenses at a time"): (offset in the chunk, geometry), in slot
+    /// order. A pair is tried when the pair pass would hand it to
+    /// [`crate::narrow_phase::polyarc_polyarc_near_hinted`] with `touching` and a lens hint —
+    /// not skipped by its gap bound, bounding circles overlapping, touching at the last step,
+    /// a hint, not exhaustive — where that function's certified lens is exactly this geometry;
+    /// the pairs not listed take the scalar path as before.
+    fn certified_lenses(
+        &self,
+        first: usize,
+        gaps: &[PairGap],
+        pfs: &[PairForce],
+        out: &mut ArrayVec<(u16, ContactGeometry), PAIR_CHUNK>,
+    ) {
+        if self.exhaustive {
+            return;
+        }
+        let (pairs, p, motion) = (&self.neighbours.pairs, &self.particles, &self.motion);
+        let mut todo: ArrayVec<(u16, LensLane), PAIR_CHUNK> = ArrayVec::new();
+        for (off, (gap, pf)) in gaps.iter().zip(pfs).enumerate() {
+            let [a, b] = pairs[first + off];
+            let (a, b) = (a as usize, b as usize);
+            let Some((i, j)) = pf.lens else { continue };
+            // the tests of the pair pass and of `pair_contact` before the narrow phase
+            let moved = motion[a] + motion[b];
+            let skipped = gap.bound > 0.0 && moved - gap.motion < gap.bound;
+            let rb = p.bounding[a] + p.bounding[b];
+            if !pf.active || skipped || (p.pos[b] - p.pos[a]).norm2() >= rb * rb {
+                continue;
+            }
+            let lane = LensLane {
+                a: self.arcs_of(a),
+                b: self.arcs_of(b),
+                i: i as usize,
+                j: j as usize,
+            };
+            todo.push((off as u16, lane));
+        }
+        for two in todo.chunks(2) {
+            let (x, y) = (two[0], two[two.len() - 1]);
+            let [gx, gy] = certified_lens_x2([x.1, y.1]);
+            if let Some(g) = gx {
+                out.push((x.0, g));
+            }
+            if let (Some(g), 2) = (gy, two.len()) {
+                out.push((y.0, g));
+            }
+        }
     }
 
     /// The particle–wall contacts of the candidates (in parallel, one slot each), then each

@@ -1,0 +1,414 @@
+//! The certified two-crossing lens of two contacts at once (docs/performance.md, "Two lenses
+//! at a time"; the geometry is docs/theory.md §1.4, "Temporal coherence").
+//!
+//! A touching pair whose lens sits on the arc pair of the last step takes
+//! `certified_lens` → `lens` in [`super::polyarc_polyarc`]: a chain of square roots and
+//! divisions (the circles' crossing, the chord, the normal, the segments, the centroid) that
+//! one contact cannot overlap with itself. [`certified_lens_x2`] runs that chain for two
+//! contacts in the two lanes of [`F2`], operation for operation as the scalar code (the same
+//! IEEE operations in the same order, so the same bits), without branches on the lanes' data.
+//! It covers the common case only — both pieces on the series branch of the segment formula
+//! (pieces under 35° on arcs of span ≥ 0.62 rad), both pieces of nonzero angle — and answers
+//! `None` for a lane outside it or whose certificate fails; the caller then runs the scalar
+//! path, which decides that lane exactly as before. A lane it answers `Some` for is one the
+//! scalar certificate certifies (the same tests on the same values) with the scalar lens's
+//! result.
+
+use super::lanes::{F2, M2, V2};
+use super::polyarc_polyarc::largest_radius;
+use super::region::WorldArc;
+use super::ContactGeometry;
+use crate::math::{Vec2, SEGMENT_SERIES};
+use std::f64::consts::PI;
+
+/// One contact: the two bodies' world arcs and the arc pair (i of A, j of B) of its lens at
+/// the last step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LensLane<'a> {
+    pub a: &'a [WorldArc],
+    pub b: &'a [WorldArc],
+    pub i: usize,
+    pub j: usize,
+}
+
+/// One arc of each lane, as lanes.
+#[derive(Clone, Copy)]
+struct Arc2 {
+    c: V2,
+    r: F2,
+    ir: F2,
+    s: V2,
+    e: V2,
+}
+
+impl Arc2 {
+    #[inline(always)]
+    fn new(p: &WorldArc, q: &WorldArc) -> Arc2 {
+        Arc2 {
+            c: V2::new(p.c, q.c),
+            r: F2::new(p.r, q.r),
+            ir: F2::new(p.ir, q.ir),
+            s: V2::new(p.s, q.s),
+            e: V2::new(p.e, q.e),
+        }
+    }
+
+    /// [`WorldArc::contains`] for arcs of span ≤ π (the only ones this kernel takes).
+    #[inline(always)]
+    fn contains(&self, d: V2) -> M2 {
+        let z = F2::splat(0.0);
+        self.s.cross(d).ge(z) & d.cross(self.e).ge(z)
+    }
+}
+
+/// [`crate::math::segment_series`] on both lanes, in its operation order.
+#[inline(always)]
+fn segment_series(x: F2) -> F2 {
+    let d = |k: usize| F2::splat(SEGMENT_SERIES[k]);
+    let (x2, x4) = (x * x, x * x * (x * x));
+    let x8 = x4 * x4;
+    let e = |k: usize| d(k) + d(k + 1) * x;
+    let f0 = e(0) + e(2) * x2;
+    let f1 = e(4) + e(6) * x2;
+    let f2 = e(8) + e(10) * x2;
+    let f3 = e(12) + d(14) * x2;
+    (f0 + f1 * x4) + (f2 + f3 * x4) * x8
+}
+
+/// What `Region::segment` adds for a piece of `arc` from unit normal `u0` to `u1` on the series
+/// branch, relative to `origin`, with the support along `d`: (area, centroid, support value,
+/// lanes on the series branch with a nonzero angle). `span_ok`: the lanes whose arc spans at
+/// least 0.62 rad.
+#[inline(always)]
+fn series_segment(arc: &Arc2, span_ok: M2, u0: V2, u1: V2, d: V2, origin: V2) -> Piece {
+    let z = F2::splat(0.0);
+    let (cr, dt) = (u0.cross(u1), u0.dot(u1));
+    let sin_half = F2::splat(0.5) * (u1 - u0).norm();
+    let series = cr.ge(z) & dt.gt(z) & sin_half.lt(F2::splat(0.3)) & span_ok;
+    let positive = sin_half.gt(z);
+    // Region::support: the piece's ends, or the arc's extreme point when d is in the piece
+    let inside = u0.cross(d).ge(z) & d.cross(u1).ge(z);
+    let q0 = arc.c + u0.scale(arc.r) - origin;
+    let q1 = arc.c + u1.scale(arc.r) - origin;
+    let ends = q0.dot(d).max(q1.dot(d));
+    let extreme = ends.max((arc.c - origin).dot(d) + arc.r);
+    let support = F2::select(inside & positive, extreme, ends);
+    let p = segment_series(sin_half * sin_half);
+    let area = arc.r * arc.r * sin_half * sin_half * sin_half * p;
+    let dist = F2::splat(2.0) * arc.r / (F2::splat(3.0) * p);
+    // Region::add_segment with minor = true
+    let cos_half = F2::splat(0.5) * (u1 + u0).norm();
+    let bisector = u0.scale(cos_half) + u0.perp().scale(sin_half);
+    let centroid = arc.c - origin + bisector.scale(dist);
+    Piece {
+        area,
+        centroid,
+        support,
+        ok: series & positive,
+    }
+}
+
+/// One arc piece of the lens (see [`series_segment`]).
+struct Piece {
+    area: F2,
+    centroid: V2,
+    support: F2,
+    ok: M2,
+}
+
+/// A stand-in arc for a lane that has none at an index (finite, masked out by the caller).
+const FILL: WorldArc = WorldArc {
+    c: Vec2::ZERO,
+    r: 1.0,
+    ir: 1.0,
+    s: Vec2::ZERO,
+    e: Vec2::ZERO,
+    span: 0.0,
+    bc: Vec2::ZERO,
+    br: 0.0,
+};
+
+/// The arc `k` of each lane's `arcs` ([`FILL`] past a lane's last arc), the spans, and the
+/// lanes that have an arc `k`.
+#[inline(always)]
+fn arc_k(lanes: [&[WorldArc]; 2], k: usize) -> (Arc2, [f64; 2], M2) {
+    let pick = |l: usize| lanes[l].get(k).unwrap_or(&FILL);
+    let (p, q) = (pick(0), pick(1));
+    let present = (k < lanes[0].len()) as u8 | ((k < lanes[1].len()) as u8) << 1;
+    (Arc2::new(p, q), [p.span, q.span], present)
+}
+
+/// The lanes where every arc of `arcs` but the lens's own (`own`) misses the disc D (centre
+/// `m`, radius `rho`): `certified_lens`'s `misses` test, on both lanes.
+#[inline(always)]
+fn others_miss(arcs: [&[WorldArc]; 2], own: [usize; 2], m: V2, rho: F2) -> M2 {
+    let z = F2::splat(0.0);
+    let n = arcs[0].len().max(arcs[1].len());
+    let mut all = super::lanes::BOTH;
+    for k in 0..n {
+        let (w, span, present) = arc_k(arcs, k);
+        let counted = present & !((k == own[0]) as u8 | ((k == own[1]) as u8) << 1);
+        let d = m - w.c;
+        let d2 = d.norm2();
+        let (out, inn) = (w.r + rho, w.r - rho);
+        let circle = d2.gt(out * out) | (inn.gt(z) & d2.lt(inn * inn));
+        let minor = (span[0] < PI) as u8 | ((span[1] < PI) as u8) << 1;
+        let gate = d2.gt(F2::splat(4.0) * rho * rho) & minor;
+        let cos2 = (d2 - rho * rho) * F2::splat(1.0 - 1e-12);
+        let near = |u: V2| {
+            let k = u.dot(d);
+            k.gt(z) & (k * k).ge(cos2)
+        };
+        let cone = gate & !(w.contains(d) | near(w.s) | near(w.e));
+        all &= !counted | circle | cone;
+    }
+    all
+}
+
+/// `certified_lens` for two contacts: `Some(geometry)` for a lane whose lens this kernel
+/// certifies (the scalar path's result, bit for bit), `None` for a lane the caller must hand
+/// to the scalar path (docs above).
+pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2] {
+    let z = F2::splat(0.0);
+    // the lanes' arcs i and j (any arc where a hint is out of range: the lane fails)
+    let get = |arcs: &[WorldArc], k: usize| arcs.get(k).copied();
+    let (ai0, bj0, ai1, bj1) = (
+        get(l[0].a, l[0].i),
+        get(l[0].b, l[0].j),
+        get(l[1].a, l[1].i),
+        get(l[1].b, l[1].j),
+    );
+    let mut ok: M2 =
+        (ai0.is_some() & bj0.is_some()) as u8 | ((ai1.is_some() & bj1.is_some()) as u8) << 1;
+    let (ai0, bj0, ai1, bj1) = (
+        ai0.unwrap_or(FILL),
+        bj0.unwrap_or(FILL),
+        ai1.unwrap_or(FILL),
+        bj1.unwrap_or(FILL),
+    );
+    let minor = |w: &WorldArc| w.span < PI;
+    ok &= (minor(&ai0) & minor(&bj0)) as u8 | ((minor(&ai1) & minor(&bj1)) as u8) << 1;
+    let wide = |w: &WorldArc| w.span >= 0.62;
+    let (span_a, span_b) = (
+        wide(&ai0) as u8 | (wide(&ai1) as u8) << 1,
+        wide(&bj0) as u8 | (wide(&bj1) as u8) << 1,
+    );
+    let (ai, bj) = (Arc2::new(&ai0, &ai1), Arc2::new(&bj0, &bj1));
+
+    // arc_arc_crossings(ai, bj): the two circles' crossings, both on both arcs
+    let d = bj.c - ai.c;
+    let d2 = d.norm2();
+    let rs = ai.r + bj.r;
+    let rd = ai.r - bj.r;
+    ok &= !(d2.ge(rs * rs) | d2.le(rd * rd));
+    let dist = d2.sqrt();
+    ok &= !dist.le(rd.abs());
+    let nrm = d.over(dist);
+    let two = F2::splat(2.0);
+    let s = (bj.r - dist + ai.r) * (bj.r + dist - ai.r) / (two * dist);
+    let a = ai.r - s;
+    let h2 = s * (two * ai.r - s);
+    ok &= !h2.le(z);
+    let h = h2.sqrt();
+    let pn = nrm.perp();
+    // sign = +1 (the first crossing pushed) and −1: sign · h is ±h exactly
+    let rel_p = nrm.scale(a) + pn.scale(h);
+    let rel_m = nrm.scale(a) + pn.scale(-h);
+    let (ua_p, ub_p) = (rel_p.scale(ai.ir), (rel_p - d).scale(bj.ir));
+    let (ua_m, ub_m) = (rel_m.scale(ai.ir), (rel_m - d).scale(bj.ir));
+    ok &= ai.contains(ua_p) & bj.contains(ub_p) & ai.contains(ua_m) & bj.contains(ub_m);
+    let (p_p, p_m) = (ai.c + rel_p, ai.c + rel_m);
+    let enter_p = ua_p.perp().dot(ub_p).lt(z);
+    let enter_m = ua_m.perp().dot(ub_m).lt(z);
+
+    // certified_lens: the chord, the disc D on it, every other arc missing D
+    let scale = F2::new(
+        largest_radius(l[0].a, l[0].b),
+        largest_radius(l[1].a, l[1].b),
+    );
+    let chord = (p_m - p_p).norm();
+    ok &= chord.ge(F2::splat(1e-4) * scale);
+    let m = (p_p + p_m).scale(F2::splat(0.5));
+    let rho = F2::splat(0.5) * chord * F2::splat(1.0 + 1e-6) + F2::splat(1e-8) * scale;
+    if ok == 0 {
+        return [None, None];
+    }
+    ok &= others_miss([l[0].a, l[1].a], [l[0].i, l[1].i], m, rho);
+    ok &= others_miss([l[0].b, l[1].b], [l[0].j, l[1].j], m, rho);
+
+    // lens: one crossing entering B, one leaving, both pieces forward
+    ok &= enter_p ^ enter_m;
+    let pick = |first: V2, second: V2| V2::select(enter_p, first, second);
+    let (entry_ua, exit_ua) = (pick(ua_p, ua_m), pick(ua_m, ua_p));
+    let (entry_ub, exit_ub) = (pick(ub_p, ub_m), pick(ub_m, ub_p));
+    let (entry_p, exit_p) = (pick(p_p, p_m), pick(p_m, p_p));
+    ok &= entry_ua.cross(exit_ua).ge(z) & exit_ub.cross(entry_ub).ge(z);
+    let tol = F2::splat(1e-12) * scale;
+    // from zero, as the scalar lens sums it (a −0.0 component becomes +0.0)
+    let ln = V2::splat(Vec2::ZERO) + (exit_p - entry_p).rperp();
+    ok &= !chord.le(tol);
+    let normal = ln.over(chord);
+    let origin = entry_p;
+    let piece_a = series_segment(&ai, span_a, entry_ua, exit_ua, normal, origin);
+    let piece_b = series_segment(&bj, span_b, exit_ub, entry_ub, -normal, origin);
+    ok &= piece_a.ok & piece_b.ok;
+    // Region: max_along from −∞ over A's piece, min_along from +∞ over B's (of −support)
+    let max_along = F2::splat(f64::NEG_INFINITY).max(piece_a.support);
+    let min_along = F2::splat(f64::INFINITY).min(-piece_b.support);
+    let seg_area = z + piece_a.area + piece_b.area;
+    let seg_moment = V2::splat(Vec2::ZERO)
+        + piece_a.centroid.scale(piece_a.area)
+        + piece_b.centroid.scale(piece_b.area);
+    // Region::finish over the vertices p1 − origin and exit − origin
+    let v0 = entry_p - origin;
+    let v1 = exit_p - origin;
+    let c01 = v0.cross(v1);
+    let c10 = v1.cross(v0);
+    let pa = z + c01 + c10;
+    let pm = V2::splat(Vec2::ZERO) + (v0 + v1).scale(c01) + (v1 + v0).scale(c10);
+    let poly_area = F2::splat(0.5) * pa;
+    let poly_moment = pm.over(F2::splat(6.0));
+    let area = poly_area + seg_area;
+    let moment = poly_moment + seg_moment;
+    ok &= area.gt(z);
+    let point = origin + moment.over(area);
+    let depth = (max_along - min_along).max(z);
+
+    let (area, chord, depth) = (area.lanes(), chord.lanes(), depth.lanes());
+    let (normal, point, p1, p2) = (
+        normal.lanes(),
+        point.lanes(),
+        entry_p.lanes(),
+        exit_p.lanes(),
+    );
+    let lane = |k: usize| {
+        (ok & (1 << k) != 0).then_some(ContactGeometry {
+            area: area[k],
+            chord: chord[k],
+            normal: normal[k],
+            point: point[k],
+            depth: depth[k],
+            p1: p1[k],
+            p2: p2[k],
+            crossings: 2,
+        })
+    };
+    [lane(0), lane(1)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::narrow_phase::polyarc_polyarc_near_hinted;
+    use crate::shape::{EndArc, Oval};
+
+    /// The bits of a geometry (so that −0.0 and +0.0 differ).
+    fn bits(g: &ContactGeometry) -> [u64; 9] {
+        let f = |x: f64| x.to_bits();
+        [
+            f(g.area),
+            f(g.chord),
+            f(g.normal.x),
+            f(g.normal.y),
+            f(g.point.x),
+            f(g.point.y),
+            f(g.depth),
+            f(g.p1.x) ^ f(g.p2.y).rotate_left(1),
+            f(g.p1.y) ^ f(g.p2.x).rotate_left(1),
+        ]
+    }
+
+    /// On packed-grain overlaps of the paper's three oval sizes (away from the origin, depths
+    /// 10⁻⁷ to 10⁻³ of the size), with the lens arcs as the hint and, in one pose in four, a
+    /// wrong hint: every lane the kernel answers is the scalar path's certified lens bit for
+    /// bit, the kernel answers nearly every lane the scalar path certifies, and never one it
+    /// does not.
+    #[test]
+    fn two_lenses_at_a_time_are_the_scalar_lenses_bit_for_bit() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+            .iter()
+            .map(|&a| {
+                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+                    .unwrap()
+                    .polyarc()
+                    .unwrap()
+            })
+            .collect();
+        let place = |k: usize, pos: Vec2, t: f64| {
+            let mut out = Vec::new();
+            WorldArc::place(&shapes[k], pos, t.cos(), t.sin(), &mut out);
+            out
+        };
+        let origin = Vec2::new(0.1037, 0.2113);
+        let mut poses = Vec::new();
+        for n in 0..12_000 {
+            let (ka, kb) = (n % 3, (n / 3) % 3);
+            let (ta, tb, dir) = (rnd() * 6.3, rnd() * 6.3, rnd() * 6.3);
+            let u = Vec2::new(dir.cos(), dir.sin());
+            let a = place(ka, origin, ta);
+            let b0 = place(kb, Vec2::ZERO, tb);
+            let at = |arcs: &[WorldArc], n: Vec2| {
+                let w = arcs.iter().find(|w| w.contains(n)).unwrap();
+                w.c + n * w.r
+            };
+            let size = 2e-3 * [1.0, 0.5, 0.25][ka.max(kb)];
+            let depth = size * 10f64.powf(-7.0 + 4.0 * rnd());
+            let cb = at(&a, u) - at(&b0, -u) - u * depth;
+            let b = place(kb, cb, tb);
+            let (ra, rb) = (shapes[ka].bounding_radius(), shapes[kb].bounding_radius());
+            let (_, _, found) = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, None);
+            let hint = match found {
+                Some((i, j)) if n % 4 != 3 => (i as usize, j as usize),
+                _ => ((rnd() * 4.0) as usize, (rnd() * 4.0) as usize),
+            };
+            poses.push((a, b, ra, rb, cb, hint));
+        }
+        let (mut scalar_certified, mut both, mut lanes) = (0, 0, 0);
+        for w in poses.chunks(2) {
+            let (p, q) = (&w[0], &w[w.len() - 1]);
+            type Pose = (Vec<WorldArc>, Vec<WorldArc>, f64, f64, Vec2, (usize, usize));
+            fn lane(x: &Pose) -> LensLane<'_> {
+                LensLane {
+                    a: &x.0,
+                    b: &x.1,
+                    i: x.5 .0,
+                    j: x.5 .1,
+                }
+            }
+            let got = certified_lens_x2([lane(p), lane(q)]);
+            for (k, x) in [p, q].into_iter().enumerate() {
+                lanes += 1;
+                let hint = Some((x.5 .0 as u8, x.5 .1 as u8));
+                let (scalar, _, _) =
+                    polyarc_polyarc_near_hinted(&x.0, origin, x.2, &x.1, x.4, x.3, true, hint);
+                // the scalar path's certified lens: its result when the certificate holds
+                let certified = super::super::polyarc_polyarc::certified_lens_for_tests(
+                    &x.0, &x.1, x.5 .0, x.5 .1,
+                );
+                scalar_certified += certified.is_some() as usize;
+                match (got[k], certified) {
+                    (Some(g), Some(c)) => {
+                        both += 1;
+                        assert_eq!(bits(&g), bits(&c), "lane {k} of pose pair {lanes}");
+                        assert_eq!(Ok(Some(g)), scalar);
+                    }
+                    (Some(g), None) => {
+                        panic!("the kernel certified what the scalar does not: {g:?}")
+                    }
+                    _ => {}
+                }
+            }
+        }
+        assert!(
+            scalar_certified > lanes / 2 && both * 100 > scalar_certified * 97,
+            "{lanes} lanes, {scalar_certified} certified by the scalar path, {both} by the kernel"
+        );
+    }
+}
