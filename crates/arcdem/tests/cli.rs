@@ -1364,11 +1364,14 @@ fn bench_prints_json() {
     assert!(o["particles"].as_u64().unwrap() > 10_000);
     let zo = o["contacts_per_particle"].as_f64().unwrap();
     assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
-    // the final state's hash: 16 hex digits, the same on two threads (the bits are)
+    // the final state's hash, pinned: OVAL10K after 1 + 5 steps (the lens hints, which a
+    // saved state does not carry, are found at the first step and used from the second, so
+    // the two-lane lens kernel has run), as the code of e427041 (before that kernel) gave it;
+    // and the same on two threads
     let hash = o["state_hash"].as_str().unwrap();
-    assert!(
-        hash.len() == 16 && hash.chars().all(|c| c.is_ascii_hexdigit()),
-        "{hash}"
+    assert_eq!(
+        hash, "d3536d83d63fc92a",
+        "OVAL10K after 6 steps changed bits"
     );
     let out = arcdem()
         .args(["bench", "--workload", "oval10k", "--json", "--threads", "2"])

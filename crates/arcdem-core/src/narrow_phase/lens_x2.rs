@@ -302,27 +302,23 @@ mod tests {
     use crate::narrow_phase::polyarc_polyarc_near_hinted;
     use crate::shape::{EndArc, Oval};
 
-    /// The bits of a geometry (so that −0.0 and +0.0 differ).
-    fn bits(g: &ContactGeometry) -> [u64; 9] {
+    /// The bits of every field of a geometry (so that −0.0 and +0.0 differ).
+    fn bits(g: &ContactGeometry) -> ([u64; 11], u8) {
         let f = |x: f64| x.to_bits();
-        [
-            f(g.area),
-            f(g.chord),
-            f(g.normal.x),
-            f(g.normal.y),
-            f(g.point.x),
-            f(g.point.y),
-            f(g.depth),
-            f(g.p1.x) ^ f(g.p2.y).rotate_left(1),
-            f(g.p1.y) ^ f(g.p2.x).rotate_left(1),
-        ]
+        let v = [
+            g.area, g.chord, g.normal.x, g.normal.y, g.point.x, g.point.y, g.depth, g.p1.x, g.p1.y,
+            g.p2.x, g.p2.y,
+        ];
+        (v.map(f), g.crossings)
     }
 
     /// On packed-grain overlaps of the paper's three oval sizes (away from the origin, depths
     /// 10⁻⁷ to 10⁻³ of the size), with the lens arcs as the hint and, in one pose in four, a
-    /// wrong hint: every lane the kernel answers is the scalar path's certified lens bit for
-    /// bit, the kernel answers nearly every lane the scalar path certifies, and never one it
-    /// does not.
+    /// wrong hint (out of range in one of those in three), and in one pose in seven a disc as
+    /// B (one arc against four in the other lane; never certified), an odd number of poses
+    /// (the last pair of lanes is one pose twice): every lane the kernel answers is the scalar
+    /// path's certified lens bit for bit, the kernel answers nearly every lane the scalar path
+    /// certifies, and never one it does not.
     #[test]
     fn two_lenses_at_a_time_are_the_scalar_lenses_bit_for_bit() {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
@@ -332,7 +328,7 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
-        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+        let mut shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
             .iter()
             .map(|&a| {
                 Oval::new(a, a / 2.0, EndArc::AreaPreserving)
@@ -341,6 +337,7 @@ mod tests {
                     .unwrap()
             })
             .collect();
+        shapes.push(crate::shape::Polyarc::disc(0.7e-3).unwrap());
         let place = |k: usize, pos: Vec2, t: f64| {
             let mut out = Vec::new();
             WorldArc::place(&shapes[k], pos, t.cos(), t.sin(), &mut out);
@@ -348,8 +345,10 @@ mod tests {
         };
         let origin = Vec2::new(0.1037, 0.2113);
         let mut poses = Vec::new();
-        for n in 0..12_000 {
-            let (ka, kb) = (n % 3, (n / 3) % 3);
+        let (mut discs, mut out_of_range) = (0, 0);
+        for n in 0..12_001 {
+            let (ka, kb) = (n % 3, if n % 7 == 6 { 3 } else { (n / 3) % 3 });
+            discs += (kb == 3) as usize;
             let (ta, tb, dir) = (rnd() * 6.3, rnd() * 6.3, rnd() * 6.3);
             let u = Vec2::new(dir.cos(), dir.sin());
             let a = place(ka, origin, ta);
@@ -358,7 +357,7 @@ mod tests {
                 let w = arcs.iter().find(|w| w.contains(n)).unwrap();
                 w.c + n * w.r
             };
-            let size = 2e-3 * [1.0, 0.5, 0.25][ka.max(kb)];
+            let size = 2e-3 * f64::min([1.0, 0.5, 0.25, 0.35][kb], [1.0, 0.5, 0.25][ka]);
             let depth = size * 10f64.powf(-7.0 + 4.0 * rnd());
             let cb = at(&a, u) - at(&b0, -u) - u * depth;
             let b = place(kb, cb, tb);
@@ -366,7 +365,11 @@ mod tests {
             let (_, _, found) = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, None);
             let hint = match found {
                 Some((i, j)) if n % 4 != 3 => (i as usize, j as usize),
-                _ => ((rnd() * 4.0) as usize, (rnd() * 4.0) as usize),
+                _ if n % 12 == 3 => {
+                    out_of_range += 1;
+                    (4 + (rnd() * 3.0) as usize, (rnd() * 6.0) as usize)
+                }
+                _ => ((rnd() * 4.0) as usize, (rnd() * b.len() as f64) as usize),
             };
             poses.push((a, b, ra, rb, cb, hint));
         }
@@ -406,6 +409,7 @@ mod tests {
                 }
             }
         }
+        assert!(discs > 1_000 && out_of_range > 500 && lanes == 12_002);
         assert!(
             scalar_certified > lanes / 2 && both * 100 > scalar_certified * 97,
             "{lanes} lanes, {scalar_certified} certified by the scalar path, {both} by the kernel"

@@ -875,6 +875,19 @@ mod tests {
                 "arc {from}..{to} crosses A's piece"
             );
         }
+        // arcs clear of the axis (≈ 180°) whose end lies within ψ ≈ 3.6° of it: only the test
+        // of the ends against the cone (u·d ≥ |d| cos ψ) turns them down; 5° away certifies
+        for (from, to) in [(150.0, 177.5), (182.5, 210.0)] {
+            let b = [j, k(from, to)];
+            assert!(certified_lens(&a, &b, 0, 0).is_none(), "arc {from}..{to}");
+        }
+        for (from, to) in [(150.0, 175.0), (185.0, 210.0)] {
+            let b = [j, k(from, to)];
+            let certified = certified_lens(&a, &b, 0, 0);
+            assert!(certified.is_some(), "arc {from}..{to} clear of the cone");
+            let full = overlap_with(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut None);
+            assert_eq!(Ok(certified), full, "arc {from}..{to}");
+        }
         let b = [j, k(200.0, 260.0)];
         let certified = certified_lens(&a, &b, 0, 0);
         assert!(certified.is_some(), "an arc clear of the cone");

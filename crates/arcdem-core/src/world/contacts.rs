@@ -157,6 +157,8 @@ const PREFETCH_AHEAD: usize = 4;
 
 /// Pairs per work item of the pair pass (a plain loop each; never changes results).
 const PAIR_CHUNK: usize = 512;
+// a pair's offset in its chunk fits the u16 of [`World::certified_lenses`]
+const _: () = assert!(PAIR_CHUNK <= 1 << 16);
 
 /// What the pair pass reports: the worst depth ratio and its pair slot, the failed
 /// geometries and the first failed slot (`usize::MAX` for none).
@@ -519,6 +521,12 @@ impl World {
             if !pf.active || skipped || (p.pos[b] - p.pos[a]).norm2() >= rb * rb {
                 continue;
             }
+            // two discs never carry a lens (`disc_disc` gives none), so `pair_contact`'s
+            // disc branch is never bypassed
+            debug_assert!(
+                !(self.shapes[p.shape[a] as usize].is_disc()
+                    && self.shapes[p.shape[b] as usize].is_disc())
+            );
             let lane = LensLane {
                 a: self.arcs_of(a),
                 b: self.arcs_of(b),
@@ -530,6 +538,24 @@ impl World {
         for two in todo.chunks(2) {
             let (x, y) = (two[0], two[two.len() - 1]);
             let [gx, gy] = certified_lens_x2([x.1, y.1]);
+            // (debug builds) each lane's geometry is what the scalar path finds
+            for (lane, g) in [(x.1, gx), (y.1, gy)] {
+                debug_assert!(g.is_none_or(|g| {
+                    let hint = Some((lane.i as u8, lane.j as u8));
+                    // the centres and radii are not read on the certified branch
+                    let scalar = crate::narrow_phase::polyarc_polyarc_near_hinted(
+                        lane.a,
+                        Vec2::ZERO,
+                        0.0,
+                        lane.b,
+                        Vec2::ZERO,
+                        0.0,
+                        true,
+                        hint,
+                    );
+                    scalar.0 == Ok(Some(g))
+                }));
+            }
             if let Some(g) = gx {
                 out.push((x.0, g));
             }
