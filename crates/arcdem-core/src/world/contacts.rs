@@ -535,7 +535,11 @@ impl World {
             };
             todo.push((off as u16, lane));
         }
-        for two in todo.chunks(2) {
+        for (k, two) in todo.chunks(2).enumerate() {
+            // the second bodies' arcs a few lenses ahead (the first's come in order)
+            for ahead in todo.iter().skip(2 * k + PREFETCH_AHEAD).take(2) {
+                self.prefetch_arcs(pairs[first + ahead.0 as usize][1] as usize);
+            }
             let (x, y) = (two[0], two[two.len() - 1]);
             let [gx, gy] = certified_lens_x2([x.1, y.1]);
             // (debug builds) each lane's geometry is what the scalar path finds
