@@ -234,6 +234,36 @@ impl World {
         let _ = i;
     }
 
+    /// Ask the cache for what the pair pass reads of particle `i` (a hint: no effect on any
+    /// result): its motion bound, position, velocity, spin, mass, bounding radius and
+    /// half-width, one line of each array. The second particles of the pairs sit a few hundred
+    /// ids ahead of the first, in arrays that the streams of records and arcs push out of the
+    /// core's caches between two uses.
+    #[inline]
+    fn prefetch_particle(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let p = &self.particles;
+            if i >= p.len() || i >= self.motion.len() {
+                return;
+            }
+            let lines = [
+                self.motion[i..].as_ptr() as *const i8,
+                p.pos[i..].as_ptr() as *const i8,
+                p.vel[i..].as_ptr() as *const i8,
+                p.omega[i..].as_ptr() as *const i8,
+                p.mass[i..].as_ptr() as *const i8,
+                p.bounding[i..].as_ptr() as *const i8,
+                p.half_width[i..].as_ptr() as *const i8,
+            ];
+            for line in lines {
+                // SAFETY: a prefetch never faults, and each address is inside its array
+                unsafe { std::arch::x86_64::_mm_prefetch(line, std::arch::x86_64::_MM_HINT_T0) };
+            }
+        }
+        let _ = i;
+    }
+
     /// The active particle–wall contacts of the last step (particle order, then wall order),
     /// with the contact point recovered from the force and torque on the particle: the point
     /// of the wall line where (x_c − x_i) × F equals the torque.
@@ -444,6 +474,7 @@ impl World {
                     let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
                     if let Some(next) = pairs.get(k + PREFETCH_AHEAD) {
                         self.prefetch_arcs(next[1] as usize);
+                        self.prefetch_particle(next[1] as usize);
                     }
                     let moved = motion[a] + motion[b];
                     if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
