@@ -152,7 +152,8 @@ pub struct WallForce {
     pub force: Vec2,
 }
 
-/// How many pairs ahead the pair pass asks for the second particle's world arcs.
+/// How many pairs (or queued lenses) ahead the pair pass asks for the second particle's world
+/// arcs and per-particle arrays (the first few lenses of each chunk go without).
 const PREFETCH_AHEAD: usize = 4;
 
 /// Pairs per work item of the pair pass (a plain loop each; never changes results).
