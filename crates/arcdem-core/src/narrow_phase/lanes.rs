@@ -385,8 +385,16 @@ mod tests {
                 assert_eq!(p.gt(q), m(x > y, y > x));
                 assert_eq!(p.le(q), m(x <= y, y <= x));
                 assert_eq!(p.lt(q), m(x < y, y < x));
-                let g = F2::select(0b01, p, q).lanes();
-                assert!(same(g[0], x) && same(g[1], x));
+                for m in 0..4u8 {
+                    let g = F2::select(m, p, q).lanes();
+                    let want = [
+                        if m & 1 != 0 { x } else { y },
+                        if m & 2 != 0 { y } else { x },
+                    ];
+                    // the bits moved, NaN payloads and zero signs included
+                    assert_eq!(g[0].to_bits(), want[0].to_bits(), "select {m}");
+                    assert_eq!(g[1].to_bits(), want[1].to_bits(), "select {m}");
+                }
             }
         }
     }
