@@ -184,20 +184,30 @@ pub fn theta_minus_sin(t: f64) -> f64 {
 /// = 2 r / (3 P) then need neither θ nor a trigonometric call (docs/theory.md §1.4).
 #[inline]
 pub fn segment_series(x: f64) -> f64 {
-    const D: [f64; 15] = SEGMENT_SERIES;
+    segment_series_of(x, |c| c)
+}
+
+/// [`segment_series`] for any number type with `+` and `×` (`lift` makes a coefficient one):
+/// f64, or the narrow phase's two lanes, which then sum it in the same order, so each lane
+/// gets the scalar bits.
+#[inline(always)]
+pub(crate) fn segment_series_of<T>(x: T, lift: impl Fn(f64) -> T) -> T
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::Mul<Output = T>,
+{
+    let d = |k: usize| lift(SEGMENT_SERIES[k]);
     let (x2, x4) = (x * x, x * x * (x * x));
     let x8 = x4 * x4;
-    let e = |k: usize| D[k] + D[k + 1] * x;
+    let e = |k: usize| d(k) + d(k + 1) * x;
     let f0 = e(0) + e(2) * x2;
     let f1 = e(4) + e(6) * x2;
     let f2 = e(8) + e(10) * x2;
-    let f3 = e(12) + D[14] * x2;
+    let f3 = e(12) + d(14) * x2;
     (f0 + f1 * x4) + (f2 + f3 * x4) * x8
 }
 
-/// The coefficients d_k of [`segment_series`] (also summed two lanes at a time, in the same
-/// order, by the narrow phase's lens kernel).
-pub(crate) const SEGMENT_SERIES: [f64; 15] = [
+/// The coefficients d_k of [`segment_series`].
+const SEGMENT_SERIES: [f64; 15] = [
     2.0 / 3.0,
     1.0 / 5.0,
     3.0 / 28.0,

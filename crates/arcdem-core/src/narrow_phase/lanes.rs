@@ -16,6 +16,12 @@ pub(crate) type M2 = u8;
 /// Both lanes.
 pub(crate) const BOTH: M2 = 0b11;
 
+/// The mask of two per-lane conditions (bit 0: lane 0, bit 1: lane 1).
+#[inline(always)]
+pub(crate) fn mask(lane0: bool, lane1: bool) -> M2 {
+    lane0 as u8 | (lane1 as u8) << 1
+}
+
 #[cfg(target_arch = "x86_64")]
 mod imp {
     use std::arch::x86_64::*;
@@ -123,7 +129,7 @@ mod imp {
         }
         #[inline(always)]
         fn test(self, o: F2, f: impl Fn(f64, f64) -> bool) -> u8 {
-            f(self.0[0], o.0[0]) as u8 | (f(self.0[1], o.0[1]) as u8) << 1
+            super::mask(f(self.0[0], o.0[0]), f(self.0[1], o.0[1]))
         }
         pub(crate) fn new(a: f64, b: f64) -> F2 {
             F2([a, b])
@@ -380,7 +386,7 @@ mod tests {
                         "op {k} on {x}, {y}"
                     );
                 }
-                let m = |a: bool, b: bool| a as u8 | (b as u8) << 1;
+                let m = mask;
                 assert_eq!(p.ge(q), m(x >= y, y >= x));
                 assert_eq!(p.gt(q), m(x > y, y > x));
                 assert_eq!(p.le(q), m(x <= y, y <= x));

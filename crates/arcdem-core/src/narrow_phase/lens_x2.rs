@@ -14,11 +14,11 @@
 //! scalar certificate certifies (the same tests on the same values) with the scalar lens's
 //! result.
 
-use super::lanes::{F2, M2, V2};
+use super::lanes::{mask, F2, M2, V2};
 use super::polyarc_polyarc::largest_radius;
 use super::region::WorldArc;
 use super::ContactGeometry;
-use crate::math::{Vec2, SEGMENT_SERIES};
+use crate::math::{segment_series_of, Vec2};
 use std::f64::consts::PI;
 
 /// One contact: the two bodies' world arcs and the arc pair (i of A, j of B) of its lens at
@@ -61,20 +61,6 @@ impl Arc2 {
     }
 }
 
-/// [`crate::math::segment_series`] on both lanes, in its operation order.
-#[inline(always)]
-fn segment_series(x: F2) -> F2 {
-    let d = |k: usize| F2::splat(SEGMENT_SERIES[k]);
-    let (x2, x4) = (x * x, x * x * (x * x));
-    let x8 = x4 * x4;
-    let e = |k: usize| d(k) + d(k + 1) * x;
-    let f0 = e(0) + e(2) * x2;
-    let f1 = e(4) + e(6) * x2;
-    let f2 = e(8) + e(10) * x2;
-    let f3 = e(12) + d(14) * x2;
-    (f0 + f1 * x4) + (f2 + f3 * x4) * x8
-}
-
 /// What `Region::segment` adds for a piece of `arc` from unit normal `u0` to `u1` on the series
 /// branch, relative to `origin`, with the support along `d`: (area, centroid, support value,
 /// lanes on the series branch with a nonzero angle). `span_ok`: the lanes whose arc spans at
@@ -93,7 +79,7 @@ fn series_segment(arc: &Arc2, span_ok: M2, u0: V2, u1: V2, d: V2, origin: V2) ->
     let ends = q0.dot(d).max(q1.dot(d));
     let extreme = ends.max((arc.c - origin).dot(d) + arc.r);
     let support = F2::select(inside & positive, extreme, ends);
-    let p = segment_series(sin_half * sin_half);
+    let p = segment_series_of(sin_half * sin_half, F2::splat);
     let area = arc.r * arc.r * sin_half * sin_half * sin_half * p;
     let dist = F2::splat(2.0) * arc.r / (F2::splat(3.0) * p);
     // Region::add_segment with minor = true
@@ -134,7 +120,7 @@ const FILL: WorldArc = WorldArc {
 fn arc_k(lanes: [&[WorldArc]; 2], k: usize) -> (Arc2, [f64; 2], M2) {
     let pick = |l: usize| lanes[l].get(k).unwrap_or(&FILL);
     let (p, q) = (pick(0), pick(1));
-    let present = (k < lanes[0].len()) as u8 | ((k < lanes[1].len()) as u8) << 1;
+    let present = mask(k < lanes[0].len(), k < lanes[1].len());
     (Arc2::new(p, q), [p.span, q.span], present)
 }
 
@@ -147,12 +133,12 @@ fn others_miss(arcs: [&[WorldArc]; 2], own: [usize; 2], m: V2, rho: F2) -> M2 {
     let mut all = super::lanes::BOTH;
     for k in 0..n {
         let (w, span, present) = arc_k(arcs, k);
-        let counted = present & !((k == own[0]) as u8 | ((k == own[1]) as u8) << 1);
+        let counted = present & !mask(k == own[0], k == own[1]);
         let d = m - w.c;
         let d2 = d.norm2();
         let (out, inn) = (w.r + rho, w.r - rho);
         let circle = d2.gt(out * out) | (inn.gt(z) & d2.lt(inn * inn));
-        let minor = (span[0] < PI) as u8 | ((span[1] < PI) as u8) << 1;
+        let minor = mask(span[0] < PI, span[1] < PI);
         let gate = d2.gt(F2::splat(4.0) * rho * rho) & minor;
         let cos2 = (d2 - rho * rho) * F2::splat(1.0 - 1e-12);
         let near = |u: V2| {
@@ -178,8 +164,7 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
         get(l[1].a, l[1].i),
         get(l[1].b, l[1].j),
     );
-    let mut ok: M2 =
-        (ai0.is_some() & bj0.is_some()) as u8 | ((ai1.is_some() & bj1.is_some()) as u8) << 1;
+    let mut ok = mask(ai0.is_some() & bj0.is_some(), ai1.is_some() & bj1.is_some());
     let (ai0, bj0, ai1, bj1) = (
         ai0.unwrap_or(FILL),
         bj0.unwrap_or(FILL),
@@ -187,12 +172,9 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
         bj1.unwrap_or(FILL),
     );
     let minor = |w: &WorldArc| w.span < PI;
-    ok &= (minor(&ai0) & minor(&bj0)) as u8 | ((minor(&ai1) & minor(&bj1)) as u8) << 1;
+    ok &= mask(minor(&ai0) & minor(&bj0), minor(&ai1) & minor(&bj1));
     let wide = |w: &WorldArc| w.span >= 0.62;
-    let (span_a, span_b) = (
-        wide(&ai0) as u8 | (wide(&ai1) as u8) << 1,
-        wide(&bj0) as u8 | (wide(&bj1) as u8) << 1,
-    );
+    let (span_a, span_b) = (mask(wide(&ai0), wide(&ai1)), mask(wide(&bj0), wide(&bj1)));
     let (ai, bj) = (Arc2::new(&ai0, &ai1), Arc2::new(&bj0, &bj1));
 
     // arc_arc_crossings(ai, bj): the two circles' crossings, both on both arcs

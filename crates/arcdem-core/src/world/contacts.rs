@@ -182,6 +182,14 @@ fn merge_summaries(x: PassSummary, y: PassSummary) -> PassSummary {
     (worst.0, worst.1, x.2 + y.2, x.3.min(y.3))
 }
 
+/// Ask the cache for the 64-byte line holding `p` (a hint: no effect on any result).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn prefetch_line(p: *const i8) {
+    // SAFETY: a prefetch never faults, whatever the address
+    unsafe { std::arch::x86_64::_mm_prefetch(p, std::arch::x86_64::_MM_HINT_T0) };
+}
+
 impl PairForce {
     /// The packed force of a pair's record (`lens` its lens arcs), zero when inactive.
     #[inline]
@@ -222,13 +230,8 @@ impl World {
                 // every 64-byte line the block touches: the block need not start on a line,
                 // so its last byte may sit on a line of its own
                 for off in (0..bytes).step_by(64).chain(std::iter::once(bytes - 1)) {
-                    // SAFETY: a prefetch never faults, and the address is inside `arcs`
-                    unsafe {
-                        std::arch::x86_64::_mm_prefetch(
-                            base.add(off),
-                            std::arch::x86_64::_MM_HINT_T0,
-                        )
-                    };
+                    // SAFETY: `off < bytes`, so the address is inside `arcs`
+                    prefetch_line(unsafe { base.add(off) });
                 }
             }
         }
@@ -257,10 +260,7 @@ impl World {
                 p.bounding[i..].as_ptr() as *const i8,
                 p.half_width[i..].as_ptr() as *const i8,
             ];
-            for line in lines {
-                // SAFETY: a prefetch never faults, and each address is inside its array
-                unsafe { std::arch::x86_64::_mm_prefetch(line, std::arch::x86_64::_MM_HINT_T0) };
-            }
+            lines.into_iter().for_each(prefetch_line);
         }
         let _ = i;
     }
