@@ -140,7 +140,48 @@ enum Command {
     },
 }
 
+/// Stop with a message, before any other code runs, when this build assumes CPU features
+/// (`.cargo/config.toml`: x86-64-v3, AVX2 and FMA) that the CPU lacks: without the check the
+/// first such instruction would kill the process with an "illegal instruction".
+#[cfg(target_arch = "x86_64")]
+fn check_cpu() {
+    let missing: Vec<&str> = [
+        (
+            cfg!(target_feature = "avx2"),
+            is_x86_feature_detected!("avx2"),
+            "avx2",
+        ),
+        (
+            cfg!(target_feature = "fma"),
+            is_x86_feature_detected!("fma"),
+            "fma",
+        ),
+        (
+            cfg!(target_feature = "bmi2"),
+            is_x86_feature_detected!("bmi2"),
+            "bmi2",
+        ),
+    ]
+    .into_iter()
+    .filter(|&(built, has, _)| built && !has)
+    .map(|(_, _, name)| name)
+    .collect();
+    if !missing.is_empty() {
+        eprintln!(
+            "error: this arcdem was built for CPUs with {} (.cargo/config.toml, target-cpu = \
+             x86-64-v3), which this CPU lacks; rebuild for any x86-64 CPU with \
+             RUSTFLAGS=\"\" cargo build --release (the same results, a little slower)",
+            missing.join(", ")
+        );
+        std::process::exit(1);
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn check_cpu() {}
+
 fn main() {
+    check_cpu();
     // The whole command runs on a worker of one pool (RAYON_NUM_THREADS threads, else one per
     // core), as `arcdem bench` does, so that the thread that steps the world takes part in
     // every parallel pass instead of handing each to the pool and sleeping until it is done
