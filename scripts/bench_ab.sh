@@ -7,6 +7,10 @@
 #   e.g. git worktree add /tmp/old HEAD~1 && (cd /tmp/old && cargo build --release) &&
 #        scripts/bench_ab.sh /tmp/old/target/release/arcdem target/release/arcdem oval10k 3000 3
 #
+# Both builds should use the same flags (since commit 541d251 the project builds for x86-64-v3 by
+# its .cargo/config.toml; an older commit built that way is a fair baseline, a checkout from
+# before it is not unless built with RUSTFLAGS="-C target-cpu=x86-64-v3").
+#
 # Prints one line per pair of runs: the two rates (M particle-steps/s), new/old, and whether the
 # two final states are the same bits (when both builds print `state_hash`).
 set -eu

@@ -34,6 +34,22 @@ pub struct BenchResult {
     /// [`World::state_hash`] after the last step, as 16 hex digits: equal for two builds or
     /// thread counts that computed the same bits (an optimisation must not change it).
     pub state_hash: String,
+    /// The instruction set the binary was built for: `x86-64-v3` (AVX2 and FMA, the project's
+    /// `.cargo/config.toml`) or `baseline` (any CPU of its architecture).
+    pub build_target: &'static str,
+}
+
+/// The instruction set this binary was built for (see [`BenchResult::build_target`]).
+pub fn build_target() -> &'static str {
+    if cfg!(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma"
+    )) {
+        "x86-64-v3"
+    } else {
+        "baseline"
+    }
 }
 
 /// Peak resident set size of this process (bytes), from /proc/self/status (Linux).
@@ -293,6 +309,7 @@ pub fn run(
             neighbour_rebuilds: w.neighbours.builds - builds0,
             peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
             state_hash: format!("{:016x}", w.state_hash()),
+            build_target: build_target(),
         })
     })
 }

@@ -140,44 +140,66 @@ enum Command {
     },
 }
 
-/// Stop with a message, before any other code runs, when this build assumes CPU features
-/// (`.cargo/config.toml`: x86-64-v3, AVX2 and FMA) that the CPU lacks: without the check the
-/// first such instruction would kill the process with an "illegal instruction".
-#[cfg(target_arch = "x86_64")]
+/// Stop with a message when this build assumes CPU features that the CPU lacks: the project's
+/// `.cargo/config.toml` builds for x86-64-v3 (AVX, AVX2, FMA, BMI1/2, F16C, LZCNT, MOVBE), and
+/// without the check the first such instruction would kill the process with nothing but
+/// "illegal instruction". The CPU is asked directly (`cpuid`, and `xgetbv` for the OS saving the
+/// AVX registers): `is_x86_feature_detected!` answers "yes" for any feature the build enables,
+/// whatever the CPU. Kept out of line and free of formatting, so that as little code as
+/// possible runs before it (code built for v3 may use AVX anywhere, so this is a best effort).
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(never)]
+#[cold]
 fn check_cpu() {
-    let missing: Vec<&str> = [
+    use std::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    use std::io::Write;
+    // (`cpuid` exists on every x86-64 CPU; leaves past the maximum are not read)
+    let (l1, l7, e1) = {
+        let max = __cpuid(0).eax;
+        let ext = __cpuid(0x8000_0000).eax;
         (
-            cfg!(target_feature = "avx2"),
-            is_x86_feature_detected!("avx2"),
-            "avx2",
-        ),
-        (
-            cfg!(target_feature = "fma"),
-            is_x86_feature_detected!("fma"),
-            "fma",
-        ),
-        (
-            cfg!(target_feature = "bmi2"),
-            is_x86_feature_detected!("bmi2"),
-            "bmi2",
-        ),
-    ]
-    .into_iter()
-    .filter(|&(built, has, _)| built && !has)
-    .map(|(_, _, name)| name)
-    .collect();
-    if !missing.is_empty() {
-        eprintln!(
-            "error: this arcdem was built for CPUs with {} (.cargo/config.toml, target-cpu = \
-             x86-64-v3), which this CPU lacks; rebuild for any x86-64 CPU with \
-             RUSTFLAGS=\"\" cargo build --release (the same results, a little slower)",
-            missing.join(", ")
-        );
-        std::process::exit(1);
+            __cpuid(1).ecx,
+            if max >= 7 { __cpuid_count(7, 0).ebx } else { 0 },
+            if ext >= 0x8000_0001 {
+                __cpuid(0x8000_0001).ecx
+            } else {
+                0
+            },
+        )
+    };
+    let bit = |reg: u32, k: u32| reg >> k & 1 == 1;
+    // the OS must save the AVX registers: OSXSAVE set, then XCR0's SSE and AVX bits
+    // SAFETY: `xgetbv` exists where OSXSAVE is set (checked first)
+    let os_avx = bit(l1, 27) && unsafe { _xgetbv(0) } & 6 == 6;
+    let features: [(&[u8], bool); 9] = [
+        (b" avx", bit(l1, 28) && os_avx),
+        (b" avx2", bit(l7, 5) && os_avx),
+        (b" fma", bit(l1, 12) && os_avx),
+        (b" f16c", bit(l1, 29) && os_avx),
+        (b" bmi1", bit(l7, 3)),
+        (b" bmi2", bit(l7, 8)),
+        (b" lzcnt", bit(e1, 5)),
+        (b" movbe", bit(l1, 22)),
+        (b" xsave", bit(l1, 26)),
+    ];
+    if features.iter().all(|f| f.1) {
+        return;
     }
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(
+        b"error: this arcdem was built for x86-64-v3 CPUs (.cargo/config.toml); this CPU lacks:",
+    );
+    for (name, _) in features.iter().filter(|f| !f.1) {
+        let _ = err.write_all(name);
+    }
+    let _ = err.write_all(
+        b"\nrebuild for any x86-64 CPU (the same results, a little slower) with\n  \
+          RUSTFLAGS=\"\" cargo build --release --target-dir target/baseline\n",
+    );
+    std::process::exit(1);
 }
 
-#[cfg(not(target_arch = "x86_64"))]
+#[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
 fn check_cpu() {}
 
 fn main() {
@@ -363,8 +385,8 @@ fn real_main() -> Result<i32> {
                 println!("{}", serde_json::to_string(&r)?);
             } else {
                 println!(
-                    "{}: {} particles, {} threads: {:.3e} particle-steps/s, {:.2} contacts per particle, {} rebuilds, state {}",
-                    r.workload, r.particles, r.threads, r.particle_steps_per_second, r.contacts_per_particle, r.neighbour_rebuilds, r.state_hash
+                    "{}: {} particles, {} threads: {:.3e} particle-steps/s, {:.2} contacts per particle, {} rebuilds, state {}, built for {}",
+                    r.workload, r.particles, r.threads, r.particle_steps_per_second, r.contacts_per_particle, r.neighbour_rebuilds, r.state_hash, r.build_target
                 );
             }
             Ok(0)

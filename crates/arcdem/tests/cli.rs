@@ -1339,9 +1339,11 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
             "neighbour_rebuilds",
             "peak_memory_bytes_per_particle",
             "state_hash",
+            "build_target",
         ],
         workload,
     );
+    assert!(["x86-64-v3", "baseline"].contains(&v["build_target"].as_str().unwrap()));
     assert_eq!(v["workload"], workload);
     assert_eq!(v["steps"], steps);
     assert_eq!(v["warmup_steps"], warmup);
