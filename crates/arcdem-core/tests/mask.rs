@@ -271,3 +271,134 @@ fn a_wall_contact_point_is_where_the_grain_touches_the_wall() {
     );
     assert!(c.point.y.abs() < 1e-15);
 }
+
+/// The raster solid fraction by a plain serial scan, particle after particle: the algorithm of
+/// `solid_fraction` before it ran in parallel bands of rows, kept here as the reference.
+fn solid_fraction_serial(world: &World, poly: &[Vec2], pitch: f64) -> f64 {
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for q in poly {
+        (x0, y0, x1, y1) = (x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y));
+    }
+    let nx = ((x1 - x0) / pitch) as usize + 1;
+    let ny = ((y1 - y0) / pitch) as usize + 1;
+    let at = |k: usize, j: usize| {
+        Vec2::new(x0 + (k as f64 + 0.5) * pitch, y0 + (j as f64 + 0.5) * pitch)
+    };
+    let mut inside = vec![false; nx * ny];
+    for j in 0..ny {
+        let y = at(0, j).y;
+        let mut xs = Vec::new();
+        for m in 0..poly.len() {
+            let (a, b) = (poly[m], poly[(m + 1) % poly.len()]);
+            if (a.y > y) != (b.y > y) {
+                xs.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
+            }
+        }
+        xs.sort_by(f64::total_cmp);
+        for span in xs.chunks_exact(2) {
+            let ka = ((span[0] - x0) / pitch - 0.5).ceil().max(0.0) as usize;
+            let kb = ((span[1] - x0) / pitch - 0.5).floor();
+            if kb >= 0.0 {
+                for k in ka..=(kb as usize).min(nx - 1) {
+                    inside[j * nx + k] = true;
+                }
+            }
+        }
+    }
+    let total = inside.iter().filter(|&&b| b).count();
+    let p = &world.particles;
+    let mut solid = 0usize;
+    for i in 0..p.len() {
+        let (r, c) = (world.bounding_radius(i), p.pos[i]);
+        if c.x + r < x0 || c.x - r > x1 || c.y + r < y0 || c.y - r > y1 {
+            continue;
+        }
+        let (sn, cs) = p.angle[i].sin_cos();
+        let g: Vec<Vec2> = world.shapes[p.shape[i] as usize]
+            .polygon(96)
+            .iter()
+            .map(|q| c + q.rotate_cs(cs, sn))
+            .collect();
+        let k0 = ((c.x - r - x0) / pitch).max(0.0) as usize;
+        let k1 = (((c.x + r - x0) / pitch).max(0.0) as usize + 1).min(nx);
+        let j0 = ((c.y - r - y0) / pitch).max(0.0) as usize;
+        let j1 = (((c.y + r - y0) / pitch).max(0.0) as usize + 1).min(ny);
+        for j in j0..j1 {
+            for k in k0..k1 {
+                let q = at(k, j);
+                if inside[j * nx + k]
+                    && (0..g.len()).all(|m| (g[(m + 1) % g.len()] - g[m]).cross(q - g[m]) >= 0.0)
+                {
+                    inside[j * nx + k] = false;
+                    solid += 1;
+                }
+            }
+        }
+    }
+    solid as f64 / total.max(1) as f64
+}
+
+/// The raster solid fraction, computed in parallel bands of rows, is the serial scan's number
+/// exactly, on 1 and 2 threads, for ovals of the paper's three sizes at random poses (some
+/// overlapping, some astride the mask's edge) in a tilted quadrilateral mask; and for the
+/// lattice of discs it is the closed form's (a 96-gon's area per cell of side 2R − δ, less the
+/// lens of each neighbour pair) within 5 × 10⁻⁴ (the raster's error at a pitch of R/50; the
+/// 96-gon's shortfall from π R² is 7 × 10⁻⁴, the lenses' share 6 × 10⁻⁵).
+#[test]
+fn the_parallel_solid_fraction_is_the_serial_scan_exactly() {
+    use rand::{Rng, SeedableRng};
+    let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+        .map(|a| {
+            arcdem_core::shape::Oval::new(a, a / 2.0, arcdem_core::shape::EndArc::AreaPreserving)
+                .unwrap()
+                .polyarc()
+                .unwrap()
+        })
+        .to_vec();
+    let mut w = World::new(
+        shapes,
+        LawSpec::default().build().unwrap(),
+        WorldParams::default(),
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for _ in 0..900 {
+        let pos = Vec2::new(rng.gen_range(0.0..0.06), rng.gen_range(0.0..0.04));
+        w.add_particle(rng.gen_range(0..3), pos, rng.gen_range(0.0..6.3), 7800.0);
+    }
+    let poly = [
+        Vec2::new(0.004, 0.003),
+        Vec2::new(0.055, 0.008),
+        Vec2::new(0.05, 0.037),
+        Vec2::new(0.008, 0.031),
+    ];
+    let pitch = 1e-4;
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| arcdem_core::measure::mask::solid_fraction(&w, &poly, pitch).0)
+    };
+    let want = solid_fraction_serial(&w, &poly, pitch);
+    assert!(want > 0.3 && want < 0.95, "{want}");
+    assert_eq!(on(1).to_bits(), want.to_bits());
+    assert_eq!(on(2).to_bits(), want.to_bits());
+
+    let lat = lattice();
+    let a = 2.0 * R - DELTA;
+    // whole cells: the discs sit at k a, so the cells' edges at (k + ½) a
+    let (lo, hi) = (2.5 * a, (N as f64 - 3.5) * a);
+    let inner = rect(lo, lo, hi, hi);
+    let got = arcdem_core::measure::mask::solid_fraction(&lat, &inner, 0.02 * R).0;
+    assert_eq!(
+        got.to_bits(),
+        solid_fraction_serial(&lat, &inner, 0.02 * R).to_bits()
+    );
+    // the outlines are 96-gons: 48 R² sin(2π/96) each, less two lenses (four caps) per cell
+    let gon = 48.0 * R * R * (2.0 * std::f64::consts::PI / 96.0).sin();
+    let closed = (gon - 4.0 * cap(0.5 * DELTA)) / (a * a);
+    assert!(
+        (got - closed).abs() < 5e-4 * closed,
+        "{got} against {closed}"
+    );
+}

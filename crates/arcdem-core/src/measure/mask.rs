@@ -16,6 +16,7 @@ use crate::boundary::{inside_polygon, polygon_area_centroid};
 use crate::math::Vec2;
 use crate::measure::{friction_angle, Fabric};
 use crate::World;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Why a mask cannot be set up: the message names the mask.
@@ -371,10 +372,17 @@ pub fn point_loads(world: &World, extra: &[(u32, Vec2, Vec2)]) -> Vec<(usize, Ve
     v
 }
 
+/// Rows of the raster per work item of [`solid_fraction`] (never changes the result).
+const SOLID_BAND: usize = 32;
+
 /// The solid fraction inside a closed polygon: the share of the points of a raster of pitch
 /// `pitch` (m) inside it that lie inside a particle (outlines as 96-gons, overlaps counted
 /// once). Also returns the polygon's area.
 pub fn solid_fraction(world: &World, poly: &[Vec2], pitch: f64) -> (f64, f64) {
+    assert!(
+        pitch > 0.0,
+        "solid_fraction: the raster pitch must be positive, got {pitch}"
+    );
     let (area, _) = polygon_area_centroid(poly);
     let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
     for q in poly {
@@ -412,36 +420,68 @@ pub fn solid_fraction(world: &World, poly: &[Vec2], pitch: f64) -> (f64, f64) {
     let total = inside.iter().filter(|&&b| b).count();
     let outlines: Vec<Vec<Vec2>> = world.shapes.iter().map(|s| s.polygon(96)).collect();
     let p = &world.particles;
-    let mut solid = 0usize;
-    for i in 0..p.len() {
-        let r = world.bounding_radius(i);
-        let c = p.pos[i];
-        if c.x + r < x0 || c.x - r > x1 || c.y + r < y0 || c.y - r > y1 {
-            continue;
-        }
-        let (sn, cs) = p.angle[i].sin_cos();
-        let g: Vec<Vec2> = outlines[p.shape[i] as usize]
-            .iter()
-            .map(|q| c + q.rotate_cs(cs, sn))
-            .collect();
-        let k0 = ((c.x - r - x0) / pitch).max(0.0) as usize;
-        let k1 = (((c.x + r - x0) / pitch).max(0.0) as usize + 1).min(nx);
-        let j0 = ((c.y - r - y0) / pitch).max(0.0) as usize;
-        let j1 = (((c.y + r - y0) / pitch).max(0.0) as usize + 1).min(ny);
-        for j in j0..j1 {
-            for k in k0..k1 {
-                let cell = &mut inside[j * nx + k];
-                if !*cell {
-                    continue;
-                }
-                let q = at(k, j);
-                if (0..g.len()).all(|m| (g[(m + 1) % g.len()] - g[m]).cross(q - g[m]) >= 0.0) {
-                    *cell = false; // counted once
-                    solid += 1;
-                }
+    // the particles whose bounding box meets the raster: (id, columns k0..k1, rows j0..j1)
+    let boxes: Vec<(usize, [usize; 4])> = (0..p.len())
+        .filter_map(|i| {
+            let r = world.bounding_radius(i);
+            let c = p.pos[i];
+            if c.x + r < x0 || c.x - r > x1 || c.y + r < y0 || c.y - r > y1 {
+                return None;
             }
+            let k0 = ((c.x - r - x0) / pitch).max(0.0) as usize;
+            let k1 = (((c.x + r - x0) / pitch).max(0.0) as usize + 1).min(nx);
+            let j0 = ((c.y - r - y0) / pitch).max(0.0) as usize;
+            let j1 = (((c.y + r - y0) / pitch).max(0.0) as usize + 1).min(ny);
+            Some((i, [k0, k1, j0, j1]))
+        })
+        .collect();
+    // bands of SOLID_BAND rows, each with the particles whose rows reach it, marked in
+    // parallel: a cell is solid when some particle's outline holds its centre, each band
+    // counts its own cells once, so the count is the serial scan's for any thread count
+    let bands = ny.div_ceil(SOLID_BAND);
+    let mut in_band: Vec<Vec<usize>> = vec![Vec::new(); bands];
+    for (n, &(_, [_, _, j0, j1])) in boxes.iter().enumerate() {
+        for list in &mut in_band[j0 / SOLID_BAND..j1.div_ceil(SOLID_BAND).min(bands)] {
+            list.push(n);
         }
     }
+    let solid: usize = inside
+        .par_chunks_mut(SOLID_BAND * nx)
+        .zip(in_band.par_iter())
+        .enumerate()
+        .map(|(band, (cells, list))| {
+            let first = band * SOLID_BAND;
+            let last = first + cells.len() / nx;
+            let (mut solid, mut g) = (0usize, Vec::new());
+            for &n in list {
+                let (i, [k0, k1, j0, j1]) = boxes[n];
+                let c = p.pos[i];
+                let (sn, cs) = p.angle[i].sin_cos();
+                g.clear();
+                g.extend(
+                    outlines[p.shape[i] as usize]
+                        .iter()
+                        .map(|q| c + q.rotate_cs(cs, sn)),
+                );
+                for j in j0.max(first)..j1.min(last) {
+                    for k in k0..k1 {
+                        let cell = &mut cells[(j - first) * nx + k];
+                        if !*cell {
+                            continue;
+                        }
+                        let q = at(k, j);
+                        if (0..g.len())
+                            .all(|m| (g[(m + 1) % g.len()] - g[m]).cross(q - g[m]) >= 0.0)
+                        {
+                            *cell = false; // counted once
+                            solid += 1;
+                        }
+                    }
+                }
+            }
+            solid
+        })
+        .sum();
     (solid as f64 / total.max(1) as f64, area)
 }
 

@@ -31,6 +31,7 @@ use crate::measure::{
     WallStresses, BOTTOM, LEFT, RIGHT, TOP,
 };
 use crate::{SimError, World};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The distance between the platens H (m).
@@ -690,9 +691,10 @@ impl Biaxial {
         }
         let loads = self.point_loads(world);
         let pitch = self.params.masks.pitch;
+        // the masks in parallel (each measured alone, in mask order: the same numbers)
         let measures = self
             .masks
-            .iter()
+            .par_iter()
             .map(|m| m.measure(world, &loads, pitch))
             .collect();
         self.mask_records.push(MaskRecord {
