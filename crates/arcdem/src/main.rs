@@ -141,7 +141,8 @@ enum Command {
 }
 
 /// Stop with a message when this build assumes CPU features that the CPU lacks: the project's
-/// `.cargo/config.toml` builds for x86-64-v3 (AVX, AVX2, FMA, BMI1/2, F16C, LZCNT, MOVBE), and
+/// `.cargo/config.toml` builds for x86-64-v3 (AVX, AVX2, FMA, BMI1/2, F16C, LZCNT, MOVBE, XSAVE;
+/// the x86-64-v2 features under them are in every CPU that has AVX2), and
 /// without the check the first such instruction would kill the process with nothing but
 /// "illegal instruction". The CPU is asked directly (`cpuid`, and `xgetbv` for the OS saving the
 /// AVX registers): `is_x86_feature_detected!` answers "yes" for any feature the build enables,
