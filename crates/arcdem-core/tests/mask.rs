@@ -273,38 +273,13 @@ fn a_wall_contact_point_is_where_the_grain_touches_the_wall() {
 }
 
 /// The raster solid fraction by a plain serial scan, particle after particle: the algorithm of
-/// `solid_fraction` before it ran in parallel bands of rows, kept here as the reference.
+/// `solid_fraction` before it ran in parallel bands of rows, kept here as the reference (the
+/// polygon's raster itself is the library's `Raster`, which did not change).
 fn solid_fraction_serial(world: &World, poly: &[Vec2], pitch: f64) -> f64 {
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-    for q in poly {
-        (x0, y0, x1, y1) = (x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y));
-    }
-    let nx = ((x1 - x0) / pitch) as usize + 1;
-    let ny = ((y1 - y0) / pitch) as usize + 1;
-    let at = |k: usize, j: usize| {
-        Vec2::new(x0 + (k as f64 + 0.5) * pitch, y0 + (j as f64 + 0.5) * pitch)
-    };
-    let mut inside = vec![false; nx * ny];
-    for j in 0..ny {
-        let y = at(0, j).y;
-        let mut xs = Vec::new();
-        for m in 0..poly.len() {
-            let (a, b) = (poly[m], poly[(m + 1) % poly.len()]);
-            if (a.y > y) != (b.y > y) {
-                xs.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
-            }
-        }
-        xs.sort_by(f64::total_cmp);
-        for span in xs.chunks_exact(2) {
-            let ka = ((span[0] - x0) / pitch - 0.5).ceil().max(0.0) as usize;
-            let kb = ((span[1] - x0) / pitch - 0.5).floor();
-            if kb >= 0.0 {
-                for k in ka..=(kb as usize).min(nx - 1) {
-                    inside[j * nx + k] = true;
-                }
-            }
-        }
-    }
+    let r = arcdem_core::measure::mask::Raster::of_polygon(poly, pitch);
+    let (x0, y0, x1, y1, nx, ny) = (r.x0, r.y0, r.x1, r.y1, r.nx, r.ny);
+    let at = |k: usize, j: usize| r.centre(k, j);
+    let mut inside = r.inside.clone();
     let total = inside.iter().filter(|&&b| b).count();
     let p = &world.particles;
     let mut solid = 0usize;

@@ -372,6 +372,83 @@ pub fn point_loads(world: &World, extra: &[(u32, Vec2, Vec2)]) -> Vec<(usize, Ve
     v
 }
 
+/// The raster of points of pitch `pitch` over a polygon's bounding box (x0, y0)–(x1, y1):
+/// `nx` × `ny` cell centres, row by row, and which of them lie inside the polygon.
+#[derive(Clone, Debug)]
+pub struct Raster {
+    /// The polygon's least x (m).
+    pub x0: f64,
+    /// The polygon's least y (m).
+    pub y0: f64,
+    /// The polygon's greatest x (m).
+    pub x1: f64,
+    /// The polygon's greatest y (m).
+    pub y1: f64,
+    /// The spacing of the points (m).
+    pub pitch: f64,
+    /// Cells per row.
+    pub nx: usize,
+    /// Rows.
+    pub ny: usize,
+    /// Cell (k, j) at `j * nx + k`: its centre inside the polygon.
+    pub inside: Vec<bool>,
+}
+
+impl Raster {
+    /// The raster of `poly` (closed, either orientation) at `pitch` (m, > 0).
+    pub fn of_polygon(poly: &[Vec2], pitch: f64) -> Raster {
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for q in poly {
+            (x0, y0, x1, y1) = (x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y));
+        }
+        let nx = ((x1 - x0) / pitch) as usize + 1;
+        let ny = ((y1 - y0) / pitch) as usize + 1;
+        let mut r = Raster {
+            x0,
+            y0,
+            x1,
+            y1,
+            pitch,
+            nx,
+            ny,
+            inside: vec![false; nx * ny],
+        };
+        // the polygon row by row: its crossings of each row, sorted, bound the inside spans
+        let mut xs = Vec::new();
+        for j in 0..ny {
+            let y = r.centre(0, j).y;
+            xs.clear();
+            for m in 0..poly.len() {
+                let (a, b) = (poly[m], poly[(m + 1) % poly.len()]);
+                if (a.y > y) != (b.y > y) {
+                    xs.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
+                }
+            }
+            xs.sort_by(f64::total_cmp);
+            for span in xs.chunks_exact(2) {
+                let ka = ((span[0] - x0) / pitch - 0.5).ceil().max(0.0) as usize;
+                let kb = ((span[1] - x0) / pitch - 0.5).floor();
+                if kb < 0.0 {
+                    continue;
+                }
+                for k in ka..=(kb as usize).min(nx - 1) {
+                    r.inside[j * nx + k] = true;
+                }
+            }
+        }
+        r
+    }
+
+    /// The centre of cell (k, j).
+    #[inline]
+    pub fn centre(&self, k: usize, j: usize) -> Vec2 {
+        Vec2::new(
+            self.x0 + (k as f64 + 0.5) * self.pitch,
+            self.y0 + (j as f64 + 0.5) * self.pitch,
+        )
+    }
+}
+
 /// Rows of the raster per work item of [`solid_fraction`] (never changes the result).
 const SOLID_BAND: usize = 32;
 
@@ -384,39 +461,11 @@ pub fn solid_fraction(world: &World, poly: &[Vec2], pitch: f64) -> (f64, f64) {
         "solid_fraction: the raster pitch must be positive, got {pitch}"
     );
     let (area, _) = polygon_area_centroid(poly);
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-    for q in poly {
-        (x0, y0, x1, y1) = (x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y));
-    }
-    let nx = ((x1 - x0) / pitch) as usize + 1;
-    let ny = ((y1 - y0) / pitch) as usize + 1;
-    let at = |k: usize, j: usize| {
-        Vec2::new(x0 + (k as f64 + 0.5) * pitch, y0 + (j as f64 + 0.5) * pitch)
-    };
-    // the polygon row by row: its crossings of each row, sorted, bound the inside spans
-    let mut inside = vec![false; nx * ny];
-    let mut xs = Vec::new();
-    for j in 0..ny {
-        let y = at(0, j).y;
-        xs.clear();
-        for m in 0..poly.len() {
-            let (a, b) = (poly[m], poly[(m + 1) % poly.len()]);
-            if (a.y > y) != (b.y > y) {
-                xs.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
-            }
-        }
-        xs.sort_by(f64::total_cmp);
-        for span in xs.chunks_exact(2) {
-            let ka = ((span[0] - x0) / pitch - 0.5).ceil().max(0.0) as usize;
-            let kb = ((span[1] - x0) / pitch - 0.5).floor();
-            if kb < 0.0 {
-                continue;
-            }
-            for k in ka..=(kb as usize).min(nx - 1) {
-                inside[j * nx + k] = true;
-            }
-        }
-    }
+    let mut raster = Raster::of_polygon(poly, pitch);
+    let mut inside = std::mem::take(&mut raster.inside);
+    let (x0, y0, x1, y1) = (raster.x0, raster.y0, raster.x1, raster.y1);
+    let (nx, ny) = (raster.nx, raster.ny);
+    let at = |k: usize, j: usize| raster.centre(k, j);
     let total = inside.iter().filter(|&&b| b).count();
     let outlines: Vec<Vec<Vec2>> = world.shapes.iter().map(|s| s.polygon(96)).collect();
     let p = &world.particles;
