@@ -1450,8 +1450,13 @@ fn dry_run_plans_every_delta_of_the_paper_series_and_writes_nothing() {
     assert_eq!(base.len(), 2, "a consolidation and a shear line: {base:?}");
     assert_eq!(faster.len(), 2, "{faster:?}");
     assert_eq!(faster[0], base[0], "the consolidation's Δt moved");
+    // the paper preset shears at β = 0.33 (docs/experiments/2026-12-20-time-step.md)
     assert!(
-        (faster[1] / base[1] - 0.4 / 0.25).abs() < 1e-3,
+        (base[1] / base[0] - 0.33 / 0.25).abs() < 1e-3,
+        "the preset's shear Δt: {base:?}"
+    );
+    assert!(
+        (faster[1] / base[0] - 0.4 / 0.25).abs() < 1e-3,
         "the shear's Δt: {faster:?} against {base:?}"
     );
 }

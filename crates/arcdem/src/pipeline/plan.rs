@@ -9,11 +9,12 @@ use arcdem_core::protocol::specimen;
 use arcdem_core::protocol::BiaxialParams;
 use std::fmt::Write;
 
-/// Particle-steps per second and thread of a whole shear, measured end to end (the paper
-/// preset's shear to 15 % took about 5 h on one thread, docs/performance.md; the bare step
-/// of OVAL10K runs at 1.1 M/s on one thread, 2.1 M/s on two): the basis of the time
-/// estimates.
-const RATE_PER_THREAD: f64 = 0.65e6;
+/// Particle-steps per second and thread of a whole shear, measured end to end: the basis of
+/// the time estimates (× 2 × 0.9 on two threads). The paper preset's shear to 15 % ran at
+/// 239 steps/s × 11 326 grains = 2.7 M/s on 2 threads (commit 541d251, docs/performance.md
+/// "Fourth round"), OVAL10K's shear to 4 % at 1.36–1.47 M/s on one thread beside another run
+/// (docs/experiments/2026-12-20-time-step.md).
+const RATE_PER_THREAD: f64 = 1.4e6;
 
 fn duration(s: f64) -> String {
     if s < 90.0 {
