@@ -3,7 +3,7 @@
 # noisy: quote ratios from one run of this script, never rates from different runs).
 #
 #   scripts/bench_vs_lammps.sh            DISC10K (LAMMPS and arcdem) and OVAL10K, 1 and 2 cores
-#   SIZES=1 scripts/bench_vs_lammps.sh    also the size curve: disc100k, disc1m, oval100k, oval1m
+#   SIZES=1 scripts/bench_vs_lammps.sh    also the size curve: disc1k, disc100k, disc1m, oval1k, oval100k, oval1m
 #
 # Everything it needs is in the repository: LAMMPS runs scripts/lammps/in.disc10k on the discs of
 # crates/arcdem/data/disc10k.txt (converted by scripts/lammps/disc10k_data.py). LAMMPS comes from
@@ -53,6 +53,9 @@ done
 for n in 1 2; do arcdem oval10k "$n" "$osteps" "$owarm" >> "$out/results.jsonl"; done
 if [ "${SIZES:-0}" = 1 ]; then
   # the same work per run: steps inversely proportional to the particle count
+  # (the 1k layers rearrange for a while after their cut: 20 000 warm-up steps, docs/performance.md)
+  arcdem disc1k 1 $((steps * 10)) 20000 >> "$out/results.jsonl"
+  arcdem oval1k 1 $((osteps * 10)) 20000 >> "$out/results.jsonl"
   arcdem disc100k 1 $((steps / 10)) 200 >> "$out/results.jsonl"
   arcdem disc1m 1 $((steps / 100)) 20 >> "$out/results.jsonl"
   arcdem oval100k 1 $((osteps / 10)) 50 >> "$out/results.jsonl"
@@ -67,8 +70,8 @@ def get(code, wl, n):
         if r["code"] == code and r["workload"] == wl and r["threads"] == n:
             return r
 lmp1 = get("lammps", "disc10k", 1)
-print("| workload | particles | threads | arcdem (M particle-steps/s) | LAMMPS DISC10K (M/s) | arcdem / LAMMPS | arcdem 2 threads / 1 | contacts per particle | memory (B/particle) |")
-print("|---|---|---|---|---|---|---|---|---|")
+print("| workload | particles | threads | arcdem (M particle-steps/s) | LAMMPS DISC10K (M/s) | arcdem / LAMMPS | arcdem 2 threads / 1 | per core / its 10k base's | contacts per particle | memory (B/particle) |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 for r in rows:
     if r["code"] != "arcdem":
         continue
@@ -79,6 +82,10 @@ for r in rows:
     lm = f"{l['particle_steps_per_second']/1e6:.2f}" if l else "—"
     ratio = f"{rate/l['particle_steps_per_second']:.2f}×" if l else "—"
     scale = f"{rate/one['particle_steps_per_second']:.2f}×" if n > 1 and one else ""
+    # the size curve: the rate per core against its family's 10k base on one thread
+    base = get("arcdem", wl[:4] + "10k", 1)
+    size = f"{rate/base['particle_steps_per_second']:.2f}" if n == 1 and base and base is not r else ""
     mem = r.get("peak_memory_bytes_per_particle")
-    print(f"| {wl} | {r['particles']} | {n} | {rate/1e6:.2f} | {lm} | {ratio} | {scale} | {r['contacts_per_particle']:.2f} | {mem:.0f} |" if mem else "")
+    mem = f"{mem:.0f}" if mem else "—"
+    print(f"| {wl} | {r['particles']} | {n} | {rate/1e6:.2f} | {lm} | {ratio} | {scale} | {size} | {r['contacts_per_particle']:.2f} | {mem} |")
 PY

@@ -7,7 +7,7 @@
 //! law, time step, walls and servo controls.
 use crate::files::SavedWorld;
 use anyhow::{bail, Context, Result};
-use arcdem_core::boundary::Wall;
+use arcdem_core::boundary::{AxisControl, Wall};
 use arcdem_core::contact::law::{LawSpec, LinearSpringDashpot};
 use arcdem_core::shape::Polyarc;
 use arcdem_core::{Vec2, World, WorldParams};
@@ -141,13 +141,18 @@ fn oval10k_with_law(from: Option<&Path>) -> Result<(World, LawSpec)> {
 }
 
 /// The standard workloads: the two base packs and their tiled copies.
-pub const WORKLOADS: &str = "disc10k, disc100k, disc1m, oval10k, oval100k, oval1m";
+pub const WORKLOADS: &str = "disc1k, disc10k, disc100k, disc1m, oval1k, oval10k, oval100k, oval1m";
 
-/// A workload by name: `disc10k`/`oval10k`, or a base tiled into 10 or 100 copies
-/// (`disc100k`, `disc1m`: DISC10K in a row, its gravity kept; `oval100k`, `oval1m`: OVAL10K
-/// in 5 × 2 and 10 × 10; see [`tiled`]).
+/// A workload by name: `disc10k`/`oval10k`, their lowest tenth (`disc1k`, `oval1k`, see
+/// [`lowest_tenth`]), or a base tiled into 10 or 100 copies (`disc100k`, `disc1m`: DISC10K in
+/// a row, its gravity kept; `oval100k`, `oval1m`: OVAL10K in 5 × 2 and 10 × 10; see [`tiled`]).
 pub fn workload(name: &str, from: Option<&Path>) -> Result<World> {
     Ok(match name {
+        "disc1k" => lowest_tenth(&disc10k()?, &disc10k_law())?,
+        "oval1k" => {
+            let (w, law) = oval10k_with_law(from)?;
+            lowest_tenth(&w, &law)?
+        }
         "disc10k" => disc10k()?,
         "disc100k" => tiled(&disc10k()?, &disc10k_law(), 10, 1)?,
         "disc1m" => tiled(&disc10k()?, &disc10k_law(), 100, 1)?,
@@ -269,6 +274,118 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
     .map_err(|e| anyhow::anyhow!("tiled state: {e}"))
 }
 
+/// The lowest tenth of `base` (the ⌈n/10⌉ particles whose centres are lowest, ties by index,
+/// in their order), with their springs (between them and with the walls), in the base's box
+/// with its top wall (normal −y) lowered to the highest point of the particles kept: the
+/// base's bottom layer, its contacts as they were, its other walls where they were. So that
+/// the layer stays under the load it carried (released, its overlaps would spring back and
+/// bounce it for milliseconds, and its top would roll into a free surface), the lid becomes a
+/// servo wall pushing with the old lid's servo target (OVAL10K's 200 kPa over the same width;
+/// 0 for DISC10K's fixed lid) plus the weight of the particles left out, and a lateral wall's
+/// servo target is scaled with the height between the lid and the floor (the same stress).
+/// The small end of the size curve (`disc1k`, `oval1k`), built in milliseconds, never shipped.
+pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
+    let st = base.state();
+    let n = st.particles.x.len();
+    let keep = n.div_ceil(10);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        st.particles.y[a]
+            .total_cmp(&st.particles.y[b])
+            .then(a.cmp(&b))
+    });
+    let mut kept = order[..keep].to_vec();
+    kept.sort_unstable();
+    // old index → new index (u32::MAX: left out)
+    let mut new_id = vec![u32::MAX; n];
+    for (k, &i) in kept.iter().enumerate() {
+        new_id[i] = k as u32;
+    }
+    let mut out = st.clone();
+    let (p, q) = (&mut out.particles, &st.particles);
+    let pick = |v: &[f64]| kept.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    p.x = pick(&q.x);
+    p.y = pick(&q.y);
+    p.angle = pick(&q.angle);
+    p.vx = pick(&q.vx);
+    p.vy = pick(&q.vy);
+    p.omega = pick(&q.omega);
+    p.mass = pick(&q.mass);
+    p.inertia = pick(&q.inertia);
+    p.external_fx = pick(&q.external_fx);
+    p.external_fy = pick(&q.external_fy);
+    p.external_torque = pick(&q.external_torque);
+    p.shape = kept.iter().map(|&i| q.shape[i]).collect();
+    out.pairs.clear();
+    out.pair_history.clear();
+    for (&[a, b], &h) in st.pairs.iter().zip(&st.pair_history) {
+        let (a, b) = (new_id[a as usize], new_id[b as usize]);
+        if a != u32::MAX && b != u32::MAX {
+            out.pairs.push([a, b]);
+            out.pair_history.push(h);
+        }
+    }
+    out.wall_history.retain_mut(|h| {
+        h.particle = new_id[h.particle as usize];
+        h.particle != u32::MAX
+    });
+    // the highest point of the layer: y + h(π/2 − θ), h the shape's support function
+    let top = kept
+        .iter()
+        .map(|&i| {
+            let shape = &base.shapes[q.shape[i] as usize];
+            q.y[i] + shape.support(std::f64::consts::FRAC_PI_2 - q.angle[i])
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    let left_out_weight: f64 = (0..n)
+        .filter(|&i| new_id[i] == u32::MAX)
+        .map(|i| -q.mass[i] * st.params.gravity.y)
+        .sum();
+    let along = |n: Vec2| move |w: &Wall| (w.normal - n).norm() < 1e-9;
+    let floor = (out.walls.iter().find(|w| along(Vec2::new(0.0, 1.0))(w)))
+        .context("the lowest tenth needs a floor (normal (0, 1))")?
+        .point
+        .y;
+    let lid = (out
+        .walls
+        .iter_mut()
+        .find(|w| along(Vec2::new(0.0, -1.0))(w)))
+    .context("the lowest tenth needs a top wall (normal (0, −1))")?;
+    let height_ratio = (top - floor) / (lid.point.y - floor);
+    lid.point.y = top;
+    lid.velocity = Vec2::ZERO;
+    lid.normal_control = match lid.normal_control {
+        AxisControl::Servo {
+            target,
+            relaxation,
+            max_speed,
+            memory,
+        } => AxisControl::Servo {
+            target: target + left_out_weight,
+            relaxation,
+            max_speed,
+            memory,
+        },
+        AxisControl::Velocity { .. } => AxisControl::Servo {
+            target: left_out_weight,
+            relaxation: 0.2,
+            max_speed: 1e-3,
+            memory: 0.0,
+        },
+    };
+    for w in out.walls.iter_mut().filter(|w| w.normal.x.abs() > 0.5) {
+        if let AxisControl::Servo { target, .. } = &mut w.normal_control {
+            *target *= height_ratio;
+        }
+    }
+    World::from_state(
+        base.shapes.clone(),
+        law.build().map_err(|e| anyhow::anyhow!(e))?,
+        &out,
+    )
+    .map_err(|e| anyhow::anyhow!("lowest tenth: {e}"))
+}
+
 /// The coordination number Z: each particle's contact count (walls included), averaged.
 fn contacts_per_particle(w: &World) -> f64 {
     let c: usize = w.particles.contacts.iter().map(|&c| c as usize).sum();
@@ -382,5 +499,66 @@ mod tests {
             vmax <= 4.0 * vbase,
             "the copies stay quiet: max speed {vmax} m/s, base {vbase} m/s"
         );
+    }
+
+    /// The lowest tenth is the base's bottom layer: a tenth of the particles (rounded up),
+    /// none above any left out, their springs kept, the lid lowered onto it as a servo wall
+    /// carrying the weight left out (DISC10K) or the same stress (OVAL10K); after the warm-up
+    /// of the size curve (20 000 steps, `scripts/bench_vs_lammps.sh`) the discs are settled
+    /// again, with the base's contacts; the ovals (5 000 steps here, for time) have not run
+    /// away and the lid carries load.
+    #[test]
+    fn the_lowest_tenth_is_the_bottom_layer_of_the_base() {
+        for (base, law, steps) in [(disc10k().unwrap(), disc10k_law(), 20_000), {
+            let (w, law) = oval10k_with_law(None).unwrap();
+            (w, law, 5_000)
+        }] {
+            let mut base = base;
+            for _ in 0..50 {
+                base.step().unwrap(); // the disc pack is shipped without springs
+            }
+            let mut layer = lowest_tenth(&base, &law).unwrap();
+            let (n, m) = (base.particles.len(), layer.particles.len());
+            assert_eq!(m, n.div_ceil(10));
+            let highest = layer
+                .particles
+                .pos
+                .iter()
+                .map(|x| x.y)
+                .fold(f64::MIN, f64::max);
+            let below = base.particles.pos.iter().filter(|x| x.y <= highest).count();
+            assert_eq!(
+                below, m,
+                "every particle up to the layer's highest centre is kept"
+            );
+            let springs = |w: &World| w.state().pairs.len() as f64 / w.particles.len() as f64;
+            assert!(
+                springs(&layer) > 0.5 * springs(&base),
+                "the springs come along"
+            );
+            let lid = |w: &World| w.walls.iter().find(|w| w.normal.y < -0.5).unwrap().clone();
+            assert!(lid(&layer).point.y < lid(&base).point.y);
+            let AxisControl::Servo { target, .. } = lid(&layer).normal_control else {
+                panic!("the lid is a servo wall")
+            };
+            let weight = -base.params.gravity.y
+                * (base.particles.mass.iter().sum::<f64>()
+                    - layer.particles.mass.iter().sum::<f64>());
+            let old = match lid(&base).normal_control {
+                AxisControl::Servo { target, .. } => target,
+                AxisControl::Velocity { .. } => 0.0,
+            };
+            assert!((target - old - weight).abs() <= 1e-9 * target.abs().max(1.0));
+            let zb = contacts_per_particle(&base);
+            for _ in 0..steps {
+                layer.step().unwrap();
+            }
+            let top = lid(&layer);
+            let (zl, push) = (contacts_per_particle(&layer), -top.force.dot(top.normal));
+            assert!(push > 0.0, "the lid carries load");
+            if steps == 20_000 {
+                assert!(zl > 0.85 * zb, "Z: base {zb:.3}, layer {zl:.3}");
+            }
+        }
     }
 }

@@ -117,12 +117,13 @@ enum Command {
     },
     /// Measure speed on a standard workload.
     Bench {
-        /// disc10k, disc100k, disc1m (DISC10K copied 10 or 100 times in a row), oval10k,
-        /// oval100k, oval1m (OVAL10K copied 5 × 2 or 10 × 10 times); the copies are built in
-        /// memory in seconds.
+        /// disc10k, oval10k (the base packs); disc1k, oval1k (their lowest tenth, the lid
+        /// lowered onto it); disc100k, disc1m (DISC10K copied 10 or 100 times in a row),
+        /// oval100k, oval1m (OVAL10K copied 5 × 2 or 10 × 10 times); all but the bases are
+        /// built in memory in seconds.
         #[arg(long, default_value = "disc10k")]
         workload: String,
-        /// For oval10k, oval100k and oval1m: the dense pack to run (a specimen.json or pack.json; default: the shipped one).
+        /// For oval1k, oval10k, oval100k and oval1m: the dense pack to run (a specimen.json or pack.json; default: the shipped one).
         #[arg(long)]
         from: Option<PathBuf>,
         /// Worker threads.
