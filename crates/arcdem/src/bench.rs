@@ -39,7 +39,8 @@ pub struct BenchResult {
     pub build_target: &'static str,
 }
 
-/// The instruction set this binary was built for (see [`BenchResult::build_target`]).
+/// The instruction set this binary was built for (see [`BenchResult::build_target`]); the
+/// same predicate as the CPU check at start-up (`main.rs`, `check_cpu`).
 pub fn build_target() -> &'static str {
     if cfg!(all(
         target_arch = "x86_64",

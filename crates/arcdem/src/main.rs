@@ -149,7 +149,12 @@ enum Command {
 /// AVX registers): `is_x86_feature_detected!` answers "yes" for any feature the build enables,
 /// whatever the CPU. Kept out of line and free of formatting, so that as little code as
 /// possible runs before it (code built for v3 may use AVX anywhere, so this is a best effort).
-#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+// the same predicate as `bench::build_target`'s "x86-64-v3"
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+))]
 #[inline(never)]
 #[cold]
 fn check_cpu() {
@@ -201,7 +206,11 @@ fn check_cpu() {
     std::process::exit(1);
 }
 
-#[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+#[cfg(not(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+)))]
 fn check_cpu() {}
 
 fn main() {
