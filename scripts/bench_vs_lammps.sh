@@ -69,7 +69,6 @@ def get(code, wl, n):
     for r in rows:
         if r["code"] == code and r["workload"] == wl and r["threads"] == n:
             return r
-lmp1 = get("lammps", "disc10k", 1)
 print("| workload | particles | threads | arcdem (M particle-steps/s) | LAMMPS DISC10K (M/s) | arcdem / LAMMPS | arcdem 2 threads / 1 | per core / its 10k base's | contacts per particle | memory (B/particle) |")
 print("|---|---|---|---|---|---|---|---|---|---|")
 for r in rows:
@@ -84,7 +83,7 @@ for r in rows:
     scale = f"{rate/one['particle_steps_per_second']:.2f}×" if n > 1 and one else ""
     # the size curve: the rate per core against its family's 10k base on one thread
     base = get("arcdem", wl[:4] + "10k", 1)
-    size = f"{rate/base['particle_steps_per_second']:.2f}" if n == 1 and base and base is not r else ""
+    size = f"{rate/base['particle_steps_per_second']:.2f}" if n == 1 and base else ""
     mem = r.get("peak_memory_bytes_per_particle")
     mem = f"{mem:.0f}" if mem else "—"
     print(f"| {wl} | {r['particles']} | {n} | {rate/1e6:.2f} | {lm} | {ratio} | {scale} | {size} | {r['contacts_per_particle']:.2f} | {mem} |")

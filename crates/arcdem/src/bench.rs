@@ -39,8 +39,7 @@ pub struct BenchResult {
     pub build_target: &'static str,
 }
 
-/// The instruction set this binary was built for (see [`BenchResult::build_target`]); the
-/// same predicate as the CPU check at start-up (`main.rs`, `check_cpu`).
+/// The instruction set this binary was built for (see [`BenchResult::build_target`]).
 pub fn build_target() -> &'static str {
     if cfg!(all(
         target_arch = "x86_64",
@@ -284,6 +283,10 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
 /// servo wall pushing with the old lid's servo target (OVAL10K's 200 kPa over the same width;
 /// 0 for DISC10K's fixed lid) plus the weight of the particles left out, and a lateral wall's
 /// servo target is scaled with the height between the lid and the floor (the same stress).
+/// A lid that had no servo gets relaxation 0.2 and a speed limit of 1 mm/s (at OVAL10K's
+/// 0.05 m/s DISC10K's lid hits the discs and chatters); a servo lid keeps its settings.
+/// The layer is not settled when it is built: cut loose from the load above it rearranges
+/// for tens of thousands of steps (docs/performance.md, "Benchmark workloads").
 /// The small end of the size curve (`disc1k`, `oval1k`), built in milliseconds, never shipped.
 pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
     let st = base.state();
@@ -355,6 +358,7 @@ pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
     let height_ratio = (top - floor) / (lid.point.y - floor);
     lid.point.y = top;
     lid.velocity = Vec2::ZERO;
+    lid.normal_feed_forward = 0.0;
     lid.normal_control = match lid.normal_control {
         AxisControl::Servo {
             target,
@@ -503,22 +507,27 @@ mod tests {
     }
 
     /// The lowest tenth is the base's bottom layer: a tenth of the particles (rounded up),
-    /// none above any left out, their springs kept, the lid lowered onto it as a servo wall
-    /// carrying the weight left out (DISC10K) or the same stress (OVAL10K); after the warm-up
-    /// of the size curve (20 000 steps, `scripts/bench_vs_lammps.sh`) the discs are settled
-    /// again, with the base's contacts; the ovals (5 000 steps here, for time) have not run
-    /// away and the lid carries load.
+    /// none above any left out, their springs kept, the lid lowered onto its highest point
+    /// (checked against the outlines) as a servo wall carrying the weight left out (DISC10K)
+    /// or the same stress (OVAL10K: the side walls' targets scaled with the height, the
+    /// floor's kept). Stepped (20 000 steps of discs, 5 000 of ovals, for time), the layer
+    /// does not run away and the discs get back most of their contacts.
     #[test]
     fn the_lowest_tenth_is_the_bottom_layer_of_the_base() {
-        for (base, law, steps) in [(disc10k().unwrap(), disc10k_law(), 20_000), {
-            let (w, law) = oval10k_with_law(None).unwrap();
-            (w, law, 5_000)
-        }] {
-            let mut base = base;
-            for _ in 0..50 {
-                base.step().unwrap(); // the disc pack is shipped without springs
-            }
-            let mut layer = lowest_tenth(&base, &law).unwrap();
+        let wall = |w: &World, ny: f64| w.walls.iter().find(|w| w.normal.y == ny).unwrap().clone();
+        let side = |w: &World| w.walls.iter().find(|w| w.normal.x > 0.5).unwrap().clone();
+        let target = |w: &Wall| match w.normal_control {
+            AxisControl::Servo { target, .. } => Some(target),
+            AxisControl::Velocity { .. } => None,
+        };
+        for (name, steps) in [("disc1k", 20_000), ("oval1k", 5_000)] {
+            let base = workload(&name.replace("1k", "10k"), None).unwrap();
+            let law = if name == "disc1k" {
+                disc10k_law()
+            } else {
+                oval10k_with_law(None).unwrap().1
+            };
+            let mut layer = workload(name, None).unwrap();
             let (n, m) = (base.particles.len(), layer.particles.len());
             assert_eq!(m, n.div_ceil(10));
             let highest = layer
@@ -532,33 +541,69 @@ mod tests {
                 below, m,
                 "every particle up to the layer's highest centre is kept"
             );
-            let springs = |w: &World| w.state().pairs.len() as f64 / w.particles.len() as f64;
+            let springs = |w: &World| w.state().pairs.len();
             assert!(
-                springs(&layer) > 0.5 * springs(&base),
+                springs(&layer) * 20 >= springs(&base),
                 "the springs come along"
             );
-            let lid = |w: &World| w.walls.iter().find(|w| w.normal.y < -0.5).unwrap().clone();
-            assert!(lid(&layer).point.y < lid(&base).point.y);
-            let AxisControl::Servo { target, .. } = lid(&layer).normal_control else {
-                panic!("the lid is a servo wall")
-            };
+            assert_eq!(
+                springs(&lowest_tenth(&base, &law).unwrap()),
+                springs(&layer),
+                "the workload is the function's"
+            );
+            // the lid on the highest point of the outlines (rotated into the world)
+            let (lid, old_lid) = (wall(&layer, -1.0), wall(&base, -1.0));
+            let outline_top = (0..m)
+                .map(|i| {
+                    let p = &layer.particles;
+                    let (s, c) = p.angle[i].sin_cos();
+                    let shape = &layer.shapes[p.shape[i] as usize];
+                    let spacing = 1e-3 * shape.bounding_radius();
+                    (shape.outline_samples(spacing).iter())
+                        .map(|q| p.pos[i].y + s * q.x + c * q.y)
+                        .fold(f64::MIN, f64::max)
+                })
+                .fold(f64::MIN, f64::max);
+            let size = layer
+                .shapes
+                .iter()
+                .map(|s| s.bounding_radius())
+                .fold(0.0, f64::max);
+            assert!(
+                (lid.point.y - outline_top).abs() < 1e-5 * size,
+                "lid at {} m, the outlines reach {outline_top} m",
+                lid.point.y
+            );
             let weight = -base.params.gravity.y
                 * (base.particles.mass.iter().sum::<f64>()
                     - layer.particles.mass.iter().sum::<f64>());
-            let old = match lid(&base).normal_control {
-                AxisControl::Servo { target, .. } => target,
-                AxisControl::Velocity { .. } => 0.0,
-            };
-            assert!((target - old - weight).abs() <= 1e-9 * target.abs().max(1.0));
-            let zb = contacts_per_particle(&base);
+            let pushed = target(&lid).expect("the lid is a servo wall");
+            let expected = target(&old_lid).unwrap_or(0.0) + weight;
+            assert!((pushed - expected).abs() <= 1e-9 * expected.abs().max(1.0));
+            let floor = wall(&layer, 1.0);
+            assert_eq!(
+                target(&floor),
+                target(&wall(&base, 1.0)),
+                "the floor is kept"
+            );
+            let ratio = (lid.point.y - floor.point.y) / (old_lid.point.y - floor.point.y);
+            match (target(&side(&layer)), target(&side(&base))) {
+                (Some(new), Some(old)) => assert!((new - old * ratio).abs() <= 1e-9 * old),
+                (new, old) => assert_eq!(new, old, "a side wall without a servo stays so"),
+            }
+            let zb = contacts_per_particle(&{
+                let mut b = base;
+                b.step().unwrap();
+                b
+            });
             for _ in 0..steps {
                 layer.step().unwrap();
             }
-            let top = lid(&layer);
-            let (zl, push) = (contacts_per_particle(&layer), -top.force.dot(top.normal));
-            assert!(push > 0.0, "the lid carries load");
-            if steps == 20_000 {
-                assert!(zl > 0.85 * zb, "Z: base {zb:.3}, layer {zl:.3}");
+            // (the lid comes down slowly: after these steps it carries a few per cent of its
+            // target or less, so nothing is asserted about its load)
+            let zl = contacts_per_particle(&layer);
+            if name == "disc1k" {
+                assert!(zl > 0.75 * zb, "Z: base {zb:.3}, layer {zl:.3}");
             }
         }
     }

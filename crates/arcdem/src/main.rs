@@ -149,11 +149,21 @@ enum Command {
 /// AVX registers): `is_x86_feature_detected!` answers "yes" for any feature the build enables,
 /// whatever the CPU. Kept out of line and free of formatting, so that as little code as
 /// possible runs before it (code built for v3 may use AVX anywhere, so this is a best effort).
-// the same predicate as `bench::build_target`'s "x86-64-v3"
+// whenever the build enables any of the v3 features past the x86-64 baseline (a build with
+// `+avx2` alone must refuse a CPU without AVX2 too); only the enabled ones are required
 #[cfg(all(
     target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
+    any(
+        target_feature = "avx",
+        target_feature = "avx2",
+        target_feature = "fma",
+        target_feature = "f16c",
+        target_feature = "bmi1",
+        target_feature = "bmi2",
+        target_feature = "lzcnt",
+        target_feature = "movbe",
+        target_feature = "xsave"
+    )
 ))]
 #[inline(never)]
 #[cold]
@@ -178,23 +188,36 @@ fn check_cpu() {
     // the OS must save the AVX registers: OSXSAVE set, then XCR0's SSE and AVX bits
     // SAFETY: `xgetbv` exists where OSXSAVE is set (checked first)
     let os_avx = bit(l1, 27) && unsafe { _xgetbv(0) } & 6 == 6;
+    // (name, present or not needed by this build)
     let features: [(&[u8], bool); 9] = [
-        (b" avx", bit(l1, 28) && os_avx),
-        (b" avx2", bit(l7, 5) && os_avx),
-        (b" fma", bit(l1, 12) && os_avx),
-        (b" f16c", bit(l1, 29) && os_avx),
-        (b" bmi1", bit(l7, 3)),
-        (b" bmi2", bit(l7, 8)),
-        (b" lzcnt", bit(e1, 5)),
-        (b" movbe", bit(l1, 22)),
-        (b" xsave", bit(l1, 26)),
+        (
+            b" avx",
+            !cfg!(target_feature = "avx") || bit(l1, 28) && os_avx,
+        ),
+        (
+            b" avx2",
+            !cfg!(target_feature = "avx2") || bit(l7, 5) && os_avx,
+        ),
+        (
+            b" fma",
+            !cfg!(target_feature = "fma") || bit(l1, 12) && os_avx,
+        ),
+        (
+            b" f16c",
+            !cfg!(target_feature = "f16c") || bit(l1, 29) && os_avx,
+        ),
+        (b" bmi1", !cfg!(target_feature = "bmi1") || bit(l7, 3)),
+        (b" bmi2", !cfg!(target_feature = "bmi2") || bit(l7, 8)),
+        (b" lzcnt", !cfg!(target_feature = "lzcnt") || bit(e1, 5)),
+        (b" movbe", !cfg!(target_feature = "movbe") || bit(l1, 22)),
+        (b" xsave", !cfg!(target_feature = "xsave") || bit(l1, 26)),
     ];
     if features.iter().all(|f| f.1) {
         return;
     }
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(
-        b"error: this arcdem was built for x86-64-v3 CPUs (.cargo/config.toml); this CPU lacks:",
+        b"error: this arcdem was built for newer x86-64 CPUs (.cargo/config.toml: x86-64-v3); this CPU lacks:",
     );
     for (name, _) in features.iter().filter(|f| !f.1) {
         let _ = err.write_all(name);
@@ -208,8 +231,17 @@ fn check_cpu() {
 
 #[cfg(not(all(
     target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
+    any(
+        target_feature = "avx",
+        target_feature = "avx2",
+        target_feature = "fma",
+        target_feature = "f16c",
+        target_feature = "bmi1",
+        target_feature = "bmi2",
+        target_feature = "lzcnt",
+        target_feature = "movbe",
+        target_feature = "xsave"
+    )
 )))]
 fn check_cpu() {}
 
