@@ -151,7 +151,7 @@ impl Pipeline {
             let hold = b.flexible.hold_max_time / dt;
             writeln!(
                 out,
-                "membrane: the lateral walls replaced by a membrane (probe {} × the smallest half-width, detected every {} steps); before shearing a hold of at most {} s ({:.2e} steps, up to {}; measured: about 5 000 steps on the default specimen)",
+                "membrane: the lateral walls replaced by a membrane (probe {} × the smallest half-width, detected every {} steps); before shearing a hold of at most {} s ({:.2e} steps, up to {}; measured: about 5 000 steps on the default specimen, 11 700 on the paper-size OVAL10K at β = 0.33; a membrane step costs about what a rigid-wall step does)",
                 b.flexible.probe_ratio,
                 b.flexible.interval,
                 b.flexible.hold_max_time,
