@@ -277,9 +277,9 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
 /// The lowest tenth of `base` (the ⌈n/10⌉ particles whose centres are lowest, ties by index,
 /// in their order), with their springs (between them and with the walls), in the base's box
 /// with its top wall (normal −y) lowered to the highest point of the particles kept: the
-/// base's bottom layer, its contacts as they were, its other walls where they were. So that
-/// the layer stays under the load it carried (released, its overlaps would spring back and
-/// bounce it for milliseconds, and its top would roll into a free surface), the lid becomes a
+/// base's bottom layer, its contacts as they were, its other walls where they were. To bring
+/// the layer back under the load it carried (released, its overlaps spring back and bounce it
+/// for milliseconds, and its top rolls into a free surface), the lid becomes a
 /// servo wall pushing with the old lid's servo target (OVAL10K's 200 kPa over the same width;
 /// 0 for DISC10K's fixed lid) plus the weight of the particles left out, and a lateral wall's
 /// servo target is scaled with the height between the lid and the floor (the same stress).
