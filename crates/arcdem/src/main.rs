@@ -149,22 +149,9 @@ enum Command {
 /// AVX registers): `is_x86_feature_detected!` answers "yes" for any feature the build enables,
 /// whatever the CPU. Kept out of line and free of formatting, so that as little code as
 /// possible runs before it (code built for v3 may use AVX anywhere, so this is a best effort).
-// whenever the build enables any of the v3 features past the x86-64 baseline (a build with
-// `+avx2` alone must refuse a CPU without AVX2 too); only the enabled ones are required
-#[cfg(all(
-    target_arch = "x86_64",
-    any(
-        target_feature = "avx",
-        target_feature = "avx2",
-        target_feature = "fma",
-        target_feature = "f16c",
-        target_feature = "bmi1",
-        target_feature = "bmi2",
-        target_feature = "lzcnt",
-        target_feature = "movbe",
-        target_feature = "xsave"
-    )
-))]
+// on every x86-64 build: each feature is required only where the build enables it (a
+// baseline build requires none and passes; a build with `+avx2` alone requires AVX2)
+#[cfg(target_arch = "x86_64")]
 #[inline(never)]
 #[cold]
 fn check_cpu() {
@@ -229,20 +216,7 @@ fn check_cpu() {
     std::process::exit(1);
 }
 
-#[cfg(not(all(
-    target_arch = "x86_64",
-    any(
-        target_feature = "avx",
-        target_feature = "avx2",
-        target_feature = "fma",
-        target_feature = "f16c",
-        target_feature = "bmi1",
-        target_feature = "bmi2",
-        target_feature = "lzcnt",
-        target_feature = "movbe",
-        target_feature = "xsave"
-    )
-)))]
+#[cfg(not(target_arch = "x86_64"))]
 fn check_cpu() {}
 
 fn main() {
