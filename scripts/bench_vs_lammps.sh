@@ -53,9 +53,9 @@ done
 for n in 1 2; do arcdem oval10k "$n" "$osteps" "$owarm" >> "$out/results.jsonl"; done
 if [ "${SIZES:-0}" = 1 ]; then
   # the same work per run: steps inversely proportional to the particle count
-  # (the 1k layers rearrange for a while after their cut: 20 000 warm-up steps, docs/performance.md)
-  arcdem disc1k 1 $((steps * 10)) 20000 >> "$out/results.jsonl"
-  arcdem oval1k 1 $((osteps * 10)) 20000 >> "$out/results.jsonl"
+  # (disc1k, oval1k: the shipped settled packs, warmed up like their bases)
+  arcdem disc1k 1 $((steps * 10)) "$warm" >> "$out/results.jsonl"
+  arcdem oval1k 1 $((osteps * 10)) "$owarm" >> "$out/results.jsonl"
   arcdem disc100k 1 $((steps / 10)) 200 >> "$out/results.jsonl"
   arcdem disc1m 1 $((steps / 100)) 20 >> "$out/results.jsonl"
   arcdem oval100k 1 $((osteps / 10)) 50 >> "$out/results.jsonl"

@@ -16,6 +16,7 @@ use std::path::Path;
 use std::time::Instant;
 
 const DISC10K: &str = include_str!("../data/disc10k.txt");
+const DISC1K: &str = include_str!("../data/disc1k.txt");
 
 #[derive(Serialize)]
 pub struct BenchResult {
@@ -72,6 +73,19 @@ fn disc10k_law() -> LawSpec {
 }
 
 pub fn disc10k() -> Result<World> {
+    disc_pack(DISC10K, "disc10k.txt")
+}
+
+/// DISC1K: 1 000 discs settled under gravity, shipped in `data/disc1k.txt` (made by
+/// `scripts/make_small_packs.sh`: DISC10K's lowest tenth, `disc1k-cut`, stepped until still).
+pub fn disc1k() -> Result<World> {
+    disc_pack(DISC1K, "disc1k.txt")
+}
+
+/// A disc pack in DISC10K's text format: a header `# … box x0 x1 y0 y1` (the four walls, m),
+/// then one row per disc `id x y diameter vx vy` (SI), steel discs with sphere masses, at rest
+/// in angle and spin, no springs; DISC10K's law, time step, gravity, friction and skin.
+fn disc_pack(text: &str, origin: &str) -> Result<World> {
     let law = disc10k_law();
     let params = WorldParams {
         gravity: Vec2::new(0.0, -9.81),
@@ -81,19 +95,39 @@ pub fn disc10k() -> Result<World> {
         ..Default::default()
     };
     let mut rows = Vec::new();
-    for (ln, line) in DISC10K.lines().enumerate() {
-        if line.starts_with('#') || line.trim().is_empty() {
+    let mut walls = None;
+    for (ln, line) in text.lines().enumerate() {
+        if let Some(head) = line.strip_prefix('#') {
+            if let Some((_, b)) = head.split_once("box") {
+                let v: Vec<f64> = b
+                    .split_whitespace()
+                    .map(|t| t.parse::<f64>())
+                    .collect::<std::result::Result<_, _>>()
+                    .with_context(|| format!("{origin} line {}: box x0 x1 y0 y1", ln + 1))?;
+                if v.len() != 4 || v[1] <= v[0] || v[3] <= v[2] {
+                    bail!("{origin} line {}: expected box x0 x1 y0 y1", ln + 1);
+                }
+                walls = Some([v[0], v[1], v[2], v[3]]);
+            }
+            continue;
+        }
+        if line.trim().is_empty() {
             continue;
         }
         let v: Vec<f64> = line
             .split_whitespace()
             .map(|t| t.parse::<f64>())
             .collect::<std::result::Result<_, _>>()
-            .with_context(|| format!("disc10k.txt line {}", ln + 1))?;
+            .with_context(|| format!("{origin} line {}", ln + 1))?;
         if v.len() != 6 {
-            bail!("disc10k.txt line {}: expected 6 columns", ln + 1);
+            bail!("{origin} line {}: expected 6 columns", ln + 1);
         }
         rows.push(v);
+    }
+    let [x0, x1, y0, y1] =
+        walls.with_context(|| format!("{origin}: no `box x0 x1 y0 y1` header"))?;
+    if rows.is_empty() {
+        bail!("{origin}: no discs");
     }
     let shapes: Vec<Polyarc> = rows
         .iter()
@@ -107,64 +141,128 @@ pub fn disc10k() -> Result<World> {
         w.particles.vel[i] = Vec2::new(r[4], r[5]);
     }
     for (p, n) in [
-        ((0.0, 0.0), (0.0, 1.0)),
-        ((0.0, 0.24), (0.0, -1.0)),
-        ((0.0, 0.0), (1.0, 0.0)),
-        ((0.12, 0.0), (-1.0, 0.0)),
+        ((x0, y0), (0.0, 1.0)),
+        ((x0, y1), (0.0, -1.0)),
+        ((x0, y0), (1.0, 0.0)),
+        ((x1, y0), (-1.0, 0.0)),
     ] {
         w.add_wall(Wall::new(Vec2::new(p.0, p.1), Vec2::new(n.0, n.1), 0.5));
     }
     Ok(w)
 }
 
+/// `world` (all discs, four walls ±x, ±y) in [`disc_pack`]'s text format, positions and
+/// velocities to the last bit (angles, spins and springs are not kept).
+fn disc_pack_text(world: &World, name: &str) -> Result<String> {
+    let wall = |n: Vec2| {
+        world
+            .walls
+            .iter()
+            .find(|w| (w.normal - n).norm() < 1e-9)
+            .map(|w| w.point)
+            .with_context(|| format!("a disc pack needs a wall with normal ({}, {})", n.x, n.y))
+    };
+    let (x0, x1) = (wall(Vec2::new(1.0, 0.0))?.x, wall(Vec2::new(-1.0, 0.0))?.x);
+    let (y0, y1) = (wall(Vec2::new(0.0, 1.0))?.y, wall(Vec2::new(0.0, -1.0))?.y);
+    let p = &world.particles;
+    let mut out = format!(
+        "# {name} settled packing: id x y diameter vx vy (SI). box {x0:e} {x1:e} {y0:e} {y1:e}\n"
+    );
+    for i in 0..p.len() {
+        let shape = &world.shapes[p.shape[i] as usize];
+        if !shape.is_disc() {
+            bail!("particle {i} is not a disc: a disc pack holds discs only");
+        }
+        let d = 2.0 * shape.arcs()[0].radius;
+        let (x, v) = (p.pos[i], p.vel[i]);
+        out.push_str(&format!(
+            "{} {:e} {:e} {:e} {:e} {:e}\n",
+            i + 1,
+            x.x,
+            x.y,
+            d,
+            v.x,
+            v.y
+        ));
+    }
+    Ok(out)
+}
+
 /// The OVAL10K pack shipped with arcdem: the consolidated δ = 0° specimen of the paper preset
 /// (11 456 ovals of the paper's mix at σ3 = 200 kPa, default stiffness, gzipped).
 const OVAL10K_GZ: &[u8] = include_bytes!("../data/oval10k.json.gz");
 
-/// OVAL10K: a saved dense pack (`--from` a specimen.json or pack.json, gzipped or not), or the
-/// shipped one.
-pub fn oval10k(from: Option<&Path>) -> Result<World> {
-    Ok(oval10k_with_law(from)?.0)
-}
+/// OVAL1K, shipped: OVAL10K's lowest tenth (`oval1k-cut`, 1 146 ovals) stepped until its lid
+/// carries its 200 kPa again (made by `scripts/make_small_packs.sh`, gzipped).
+const OVAL1K_GZ: &[u8] = include_bytes!("../data/oval1k.json.gz");
 
-/// [`oval10k`] and its contact law.
-fn oval10k_with_law(from: Option<&Path>) -> Result<(World, LawSpec)> {
-    let (text, origin) = match from {
-        Some(path) => (crate::files::read_text(path)?, path.display().to_string()),
-        None => (
-            crate::files::gunzip_text(OVAL10K_GZ).context("the shipped OVAL10K pack")?,
-            "the shipped OVAL10K pack".to_string(),
+/// A saved oval pack: `--from`'s, or the shipped OVAL10K.
+fn oval_saved(from: Option<&Path>) -> Result<SavedWorld<serde_json::Value>> {
+    match from {
+        Some(path) => parse_saved(&crate::files::read_text(path)?, &path.display().to_string()),
+        None => parse_saved(
+            &crate::files::gunzip_text(OVAL10K_GZ).context("the shipped OVAL10K pack")?,
+            "the shipped OVAL10K pack",
         ),
-    };
-    let saved: SavedWorld<serde_json::Value> = SavedWorld::parse_any(&text, &origin)?;
-    Ok((saved.world()?, saved.law.clone()))
+    }
 }
 
-/// The standard workloads: the two base packs and their tiled copies.
-pub const WORKLOADS: &str = "disc1k, disc10k, disc100k, disc1m, oval1k, oval10k, oval100k, oval1m";
+fn parse_saved(text: &str, origin: &str) -> Result<SavedWorld<serde_json::Value>> {
+    SavedWorld::parse_any(text, origin)
+}
 
-/// A workload by name: `disc10k`/`oval10k`, their lowest tenth (`disc1k`, `oval1k`, see
-/// [`lowest_tenth`]), or a base tiled into 10 or 100 copies (`disc100k`, `disc1m`: DISC10K in
-/// a row, its gravity kept; `oval100k`, `oval1m`: OVAL10K in 5 × 2 and 10 × 10; see [`tiled`]).
-pub fn workload(name: &str, from: Option<&Path>) -> Result<World> {
+/// The standard workloads: the two base packs, their small settled packs and their tiled
+/// copies; `disc1k-cut` and `oval1k-cut` are the raw lowest tenths the small packs were made
+/// from.
+pub const WORKLOADS: &str =
+    "disc1k, disc10k, disc100k, disc1m, oval1k, oval10k, oval100k, oval1m, disc1k-cut, oval1k-cut";
+
+/// A workload and, for ovals, the saved pack it came from (its mix and law, for `--save`).
+struct Workload {
+    world: World,
+    saved: Option<SavedWorld<serde_json::Value>>,
+}
+
+/// A workload by name: `disc10k`/`oval10k`, the shipped small packs (`disc1k`, `oval1k`),
+/// the raw lowest tenth of a base (`disc1k-cut`, `oval1k-cut`, see [`lowest_tenth`]), or a
+/// base tiled into 10 or 100 copies (`disc100k`, `disc1m`: DISC10K in a row, its gravity kept;
+/// `oval100k`, `oval1m`: OVAL10K in 5 × 2 and 10 × 10; see [`tiled`]).
+fn load(name: &str, from: Option<&Path>) -> Result<Workload> {
+    let disc = |world| Workload { world, saved: None };
+    if from.is_some() && !matches!(name, "oval10k" | "oval100k" | "oval1m" | "oval1k-cut") {
+        bail!(
+            "--from applies to oval10k, oval100k, oval1m and oval1k-cut (the pack they are \
+             made of), not to --workload {name}"
+        );
+    }
+    let oval = |make: &dyn Fn(World, &LawSpec) -> Result<World>| -> Result<Workload> {
+        let saved = oval_saved(from)?;
+        let world = make(saved.world()?, &saved.law)?;
+        Ok(Workload {
+            world,
+            saved: Some(saved),
+        })
+    };
     Ok(match name {
-        "disc1k" => lowest_tenth(&disc10k()?, &disc10k_law())?,
+        "disc1k" => disc(disc1k()?),
+        "disc10k" => disc(disc10k()?),
+        "disc100k" => disc(tiled(&disc10k()?, &disc10k_law(), 10, 1)?),
+        "disc1m" => disc(tiled(&disc10k()?, &disc10k_law(), 100, 1)?),
+        "disc1k-cut" => disc(lowest_tenth(&disc10k()?, &disc10k_law())?),
         "oval1k" => {
-            let (w, law) = oval10k_with_law(from)?;
-            lowest_tenth(&w, &law)?
+            let saved = parse_saved(
+                &crate::files::gunzip_text(OVAL1K_GZ).context("the shipped OVAL1K pack")?,
+                "the shipped OVAL1K pack",
+            )?;
+            Workload {
+                world: saved.world()?,
+                saved: Some(saved),
+            }
         }
-        "disc10k" => disc10k()?,
-        "disc100k" => tiled(&disc10k()?, &disc10k_law(), 10, 1)?,
-        "disc1m" => tiled(&disc10k()?, &disc10k_law(), 100, 1)?,
-        "oval10k" => oval10k(from)?,
-        "oval100k" => {
-            let (w, law) = oval10k_with_law(from)?;
-            tiled(&w, &law, 5, 2)?
-        }
-        "oval1m" => {
-            let (w, law) = oval10k_with_law(from)?;
-            tiled(&w, &law, 10, 10)?
-        }
+        "oval10k" => oval(&|w, _| Ok(w))?,
+        "oval100k" => oval(&|w, law| tiled(&w, law, 5, 2))?,
+        "oval1m" => oval(&|w, law| tiled(&w, law, 10, 10))?,
+        "oval1k-cut" => oval(&|w, law| lowest_tenth(&w, law))?,
         other => bail!("--workload {other}: unknown (known: {WORKLOADS})"),
     })
 }
@@ -275,19 +373,17 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
 }
 
 /// The lowest tenth of `base` (the ⌈n/10⌉ particles whose centres are lowest, ties by index,
-/// in their order), with their springs (between them and with the walls), in the base's box
-/// with its top wall (normal −y) lowered to the highest point of the particles kept: the
-/// base's bottom layer, its contacts as they were, its other walls where they were. To bring
-/// the layer back under the load it carried (released, its overlaps spring back and bounce it
-/// for milliseconds, and its top rolls into a free surface), the lid becomes a
-/// servo wall pushing with the old lid's servo target (OVAL10K's 200 kPa over the same width;
-/// 0 for DISC10K's fixed lid) plus the weight of the particles left out, and a lateral wall's
-/// servo target is scaled with the height between the lid and the floor (the same stress).
-/// A lid that had no servo gets relaxation 0.2 and a speed limit of 1 mm/s (at OVAL10K's
-/// 0.05 m/s DISC10K's lid hits the discs and chatters); a servo lid keeps its settings.
-/// The layer is not settled when it is built: cut loose from the load above it rearranges
-/// for tens of thousands of steps (docs/performance.md, "Benchmark workloads").
-/// The small end of the size curve (`disc1k`, `oval1k`), built in milliseconds, never shipped.
+/// in their order), with their springs (between them and with the walls), in the base's box:
+/// the base's bottom layer, its contacts as they were, its floor and side walls where they
+/// were. A servo lid (OVAL10K's) is lowered onto the layer's highest point and pushes with its
+/// old target plus the weight of the particles left out, and a lateral wall's servo target is
+/// scaled with the height between the lid and the floor (the same stress). A lid without a
+/// servo (DISC10K's, fixed far above a free surface) keeps a tenth of its height above the
+/// floor: the layer is then a pack under gravity alone.
+/// The layer is not settled when it is built: cut loose from the load above it springs back
+/// and rearranges for tens of thousands of steps. The workloads `disc1k-cut`/`oval1k-cut`;
+/// the shipped `disc1k`/`oval1k` are these layers stepped until still
+/// (`scripts/make_small_packs.sh`, docs/performance.md, "Benchmark workloads").
 pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
     let st = base.state();
     let n = st.particles.x.len();
@@ -356,28 +452,30 @@ pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
         .find(|w| along(Vec2::new(0.0, -1.0))(w)))
     .context("the lowest tenth needs a top wall (normal (0, −1))")?;
     let height_ratio = (top - floor) / (lid.point.y - floor);
-    lid.point.y = top;
-    lid.velocity = Vec2::ZERO;
-    lid.normal_feed_forward = 0.0;
-    lid.normal_control = match lid.normal_control {
+    match lid.normal_control {
         AxisControl::Servo {
             target,
             relaxation,
             max_speed,
             memory,
-        } => AxisControl::Servo {
-            target: target + left_out_weight,
-            relaxation,
-            max_speed,
-            memory,
-        },
-        AxisControl::Velocity { .. } => AxisControl::Servo {
-            target: left_out_weight,
-            relaxation: 0.2,
-            max_speed: 1e-3,
-            memory: 0.0,
-        },
-    };
+        } => {
+            lid.point.y = top;
+            lid.velocity = Vec2::ZERO;
+            lid.normal_feed_forward = 0.0;
+            lid.normal_control = AxisControl::Servo {
+                target: target + left_out_weight,
+                relaxation,
+                max_speed,
+                memory,
+            };
+        }
+        // a lid that pushes nothing (DISC10K's, far above a free surface) stays so: it keeps
+        // the same share of the height above the floor (a tenth), and the layer becomes a
+        // pack under gravity alone with its own free surface
+        AxisControl::Velocity { .. } => {
+            lid.point.y = floor + (lid.point.y - floor) * keep as f64 / n as f64;
+        }
+    }
     for w in out.walls.iter_mut().filter(|w| w.normal.x.abs() > 0.5) {
         if let AxisControl::Servo { target, .. } = &mut w.normal_control {
             *target *= height_ratio;
@@ -397,18 +495,25 @@ fn contacts_per_particle(w: &World) -> f64 {
     c as f64 / w.particles.len() as f64
 }
 
+/// Step `workload` `warmup` steps untimed, then `steps` timed; with `save`, write its final
+/// state there ([`save_pack`]).
 pub fn run(
     workload: &str,
     from: Option<&Path>,
     threads: usize,
     steps: u64,
     warmup: u64,
+    save: Option<&Path>,
 ) -> Result<BenchResult> {
+    if steps == 0 {
+        bail!("--steps 0: at least one timed step is needed for a rate");
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
     pool.install(|| {
-        let mut w = self::workload(workload, from)?;
+        let mut wl = load(workload, from)?;
+        let w = &mut wl.world;
         for _ in 0..warmup {
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
@@ -419,26 +524,81 @@ pub fn run(
         }
         let wall = t.elapsed().as_secs_f64();
         let n = w.particles.len();
-        Ok(BenchResult {
+        let result = BenchResult {
             workload: workload.to_string(),
             particles: n,
             steps,
             warmup_steps: warmup,
             threads,
             particle_steps_per_second: n as f64 * steps as f64 / wall,
-            contacts_per_particle: contacts_per_particle(&w),
+            contacts_per_particle: contacts_per_particle(w),
             wall_time_s: wall,
             neighbour_rebuilds: w.neighbours.builds - builds0,
             peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
             state_hash: format!("{:016x}", w.state_hash()),
             build_target: build_target(),
-        })
+        };
+        if let Some(path) = save {
+            save_pack(workload, &wl, warmup + steps, path)?;
+            eprintln!("{}", stillness(&wl.world));
+        }
+        Ok(result)
     })
+}
+
+/// Write a workload's state to `path`: the disc workloads in DISC10K's text format
+/// ([`disc_pack`]: positions and velocities; angles, spins and springs are dropped), the
+/// ovals as a saved world (format `bench-pack`, its springs, walls and servo controls kept,
+/// gzipped when the name ends in `.gz`), which `--from` and the shipped `oval1k` read.
+fn save_pack(name: &str, wl: &Workload, stepped: u64, path: &Path) -> Result<()> {
+    let made_by = format!("arcdem bench --workload {name}, {stepped} steps");
+    match &wl.saved {
+        None => {
+            let label = name.trim_end_matches("-cut").to_uppercase();
+            let text = disc_pack_text(&wl.world, &format!("{label} ({made_by})"))?;
+            crate::output::write_atomic(path, text.as_bytes())
+        }
+        Some(saved) => SavedWorld::capture(
+            "bench-pack",
+            &wl.world,
+            &saved.mix,
+            &saved.law,
+            serde_json::json!({ "made_by": made_by }),
+        )
+        .save(path),
+    }
+    .with_context(|| format!("--save {}", path.display()))
+}
+
+/// How still a pack is: its fastest particle, its kinetic energy, and what each servo wall
+/// carries against its target.
+fn stillness(w: &World) -> String {
+    let vmax = w.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let mut s = format!(
+        "saved: {} particles, fastest {vmax:.3e} m/s, kinetic energy {:.3e} J/m",
+        w.particles.len(),
+        w.kinetic_energy()
+    );
+    for wall in &w.walls {
+        if let AxisControl::Servo { target, .. } = wall.normal_control {
+            s.push_str(&format!(
+                "; wall ({:+.0}, {:+.0}) carries {:.4e} N/m of {target:.4e}",
+                wall.normal.x,
+                wall.normal.y,
+                -wall.force.dot(wall.normal)
+            ));
+        }
+    }
+    s
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn workload(name: &str, from: Option<&Path>) -> Result<World> {
+        Ok(load(name, from)?.world)
+    }
 
     fn max_speed(w: &World) -> f64 {
         w.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max)
@@ -507,11 +667,12 @@ mod tests {
     }
 
     /// The lowest tenth is the base's bottom layer: a tenth of the particles (rounded up),
-    /// none above any left out, their springs kept, the lid lowered onto its highest point
-    /// (checked against the outlines) as a servo wall carrying the weight left out (DISC10K)
-    /// or the same stress (OVAL10K: the side walls' targets scaled with the height, the
-    /// floor's kept). Stepped (20 000 steps of discs, 5 000 of ovals, for time), the layer
-    /// does not run away and the discs get back most of their contacts.
+    /// none above any left out, their springs kept; OVAL10K's servo lid lowered onto its
+    /// highest point (checked against the outlines) carrying the weight left out plus its old
+    /// target (the side walls' targets scaled with the height, the floor's kept); DISC10K's
+    /// fixed lid kept fixed at a tenth of its height. Stepped (20 000 steps of discs, 5 000 of
+    /// ovals, for time), the layer does not run away and the discs get back most of their
+    /// contacts.
     #[test]
     fn the_lowest_tenth_is_the_bottom_layer_of_the_base() {
         let wall = |w: &World, ny: f64| w.walls.iter().find(|w| w.normal.y == ny).unwrap().clone();
@@ -520,12 +681,12 @@ mod tests {
             AxisControl::Servo { target, .. } => Some(target),
             AxisControl::Velocity { .. } => None,
         };
-        for (name, steps) in [("disc1k", 20_000), ("oval1k", 5_000)] {
-            let base = workload(&name.replace("1k", "10k"), None).unwrap();
-            let law = if name == "disc1k" {
+        for (name, steps) in [("disc1k-cut", 20_000), ("oval1k-cut", 5_000)] {
+            let base = workload(&name.replace("1k-cut", "10k"), None).unwrap();
+            let law = if name == "disc1k-cut" {
                 disc10k_law()
             } else {
-                oval10k_with_law(None).unwrap().1
+                oval_saved(None).unwrap().law
             };
             let mut layer = workload(name, None).unwrap();
             let (n, m) = (base.particles.len(), layer.particles.len());
@@ -569,17 +730,32 @@ mod tests {
                 .iter()
                 .map(|s| s.bounding_radius())
                 .fold(0.0, f64::max);
-            assert!(
-                (lid.point.y - outline_top).abs() < 1e-5 * size,
-                "lid at {} m, the outlines reach {outline_top} m",
-                lid.point.y
-            );
-            let weight = -base.params.gravity.y
-                * (base.particles.mass.iter().sum::<f64>()
-                    - layer.particles.mass.iter().sum::<f64>());
-            let pushed = target(&lid).expect("the lid is a servo wall");
-            let expected = target(&old_lid).unwrap_or(0.0) + weight;
-            assert!((pushed - expected).abs() <= 1e-9 * expected.abs().max(1.0));
+            let floor_y = wall(&base, 1.0).point.y;
+            if let Some(old) = target(&old_lid) {
+                assert!(
+                    (lid.point.y - outline_top).abs() < 1e-5 * size,
+                    "lid at {} m, the outlines reach {outline_top} m",
+                    lid.point.y
+                );
+                let weight = -base.params.gravity.y
+                    * (base.particles.mass.iter().sum::<f64>()
+                        - layer.particles.mass.iter().sum::<f64>());
+                let pushed = target(&lid).expect("the lid stays a servo wall");
+                let expected = old + weight;
+                assert!((pushed - expected).abs() <= 1e-9 * expected.abs().max(1.0));
+            } else {
+                assert_eq!(target(&lid), None, "a fixed lid stays fixed");
+                let tenth = floor_y + (old_lid.point.y - floor_y) * m as f64 / n as f64;
+                assert!(
+                    (lid.point.y - tenth).abs() < 1e-12,
+                    "lid at {}",
+                    lid.point.y
+                );
+                assert!(
+                    lid.point.y > outline_top + size,
+                    "a free surface under the lid"
+                );
+            }
             let floor = wall(&layer, 1.0);
             assert_eq!(
                 target(&floor),
@@ -599,12 +775,82 @@ mod tests {
             for _ in 0..steps {
                 layer.step().unwrap();
             }
-            // (the lid comes down slowly: after these steps it carries a few per cent of its
-            // target or less, so nothing is asserted about its load)
+            // (OVAL10K's lid comes down slowly: after these steps it carries a few per cent of
+            // its target or less, so nothing is asserted about its load; the shipped oval1k is
+            // this layer stepped until it does, see the test below)
             let zl = contacts_per_particle(&layer);
-            if name == "disc1k" {
+            if name == "disc1k-cut" {
                 assert!(zl > 0.75 * zb, "Z: base {zb:.3}, layer {zl:.3}");
             }
         }
+    }
+
+    /// The shipped small packs are the cut layers settled: 1 000 discs and 1 146 ovals, as
+    /// still as their 10k bases (fastest particle, kinetic energy per particle), with no more
+    /// neighbour-list rebuilds, OVAL1K's four servo walls carrying their targets, and about the
+    /// bases' coordination numbers (a thin layer has more of its particles on the walls).
+    #[test]
+    fn the_shipped_small_packs_are_settled() {
+        for (small, base, steps) in [("disc1k", "disc10k", 4_000), ("oval1k", "oval10k", 1_000)] {
+            let (mut a, mut b) = (
+                workload(small, None).unwrap(),
+                workload(base, None).unwrap(),
+            );
+            assert_eq!(a.particles.len(), b.particles.len().div_ceil(10));
+            let (ra, rb) = (a.neighbours.builds, b.neighbours.builds);
+            for _ in 0..steps {
+                a.step().unwrap();
+                b.step().unwrap();
+            }
+            let per = |w: &World| w.kinetic_energy() / w.particles.len() as f64;
+            assert!(
+                max_speed(&a) <= max_speed(&b) && per(&a) <= per(&b),
+                "{small}: fastest {} m/s, {} J/m per particle; {base}: {} m/s, {} J/m",
+                max_speed(&a),
+                per(&a),
+                max_speed(&b),
+                per(&b)
+            );
+            assert!(a.neighbours.builds - ra <= (b.neighbours.builds - rb).max(1));
+            let (za, zb) = (contacts_per_particle(&a), contacts_per_particle(&b));
+            assert!(
+                (za - zb).abs() < 0.1 * zb,
+                "Z: {small} {za:.3}, {base} {zb:.3}"
+            );
+            for wall in &a.walls {
+                if let AxisControl::Servo { target, .. } = wall.normal_control {
+                    let carried = -wall.force.dot(wall.normal);
+                    assert!(
+                        (carried - target).abs() < 0.02 * target,
+                        "{small}: a wall carries {carried} N/m of {target}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A disc pack written by `--save` reads back to the same bits.
+    #[test]
+    fn a_saved_disc_pack_reads_back_exactly() {
+        let mut w = workload("disc1k", None).unwrap();
+        for _ in 0..10 {
+            w.step().unwrap();
+        }
+        let back = disc_pack(&disc_pack_text(&w, "test").unwrap(), "test").unwrap();
+        assert_eq!(back.particles.pos, w.particles.pos);
+        assert_eq!(back.particles.vel, w.particles.vel);
+        assert_eq!(back.particles.mass, w.particles.mass);
+        let place = |w: &World| {
+            w.walls
+                .iter()
+                .map(|w| (w.point, w.normal))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(place(&back), place(&w));
+        let e = format!(
+            "{:#}",
+            load("disc1k", Some(Path::new("x.json"))).err().unwrap()
+        );
+        assert!(e.contains("--from") && e.contains("disc1k"), "{e}");
     }
 }

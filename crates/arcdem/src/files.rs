@@ -67,10 +67,18 @@ impl<M: Serialize + DeserializeOwned> SavedWorld<M> {
         }
     }
 
-    /// Write atomically (a temporary file renamed into place).
+    /// Write atomically (a temporary file renamed into place), gzipped when the name ends in
+    /// `.gz` (as [`SavedWorld::load`] reads it).
     pub fn save(&self, path: &Path) -> Result<()> {
         let bytes = serde_json::to_vec(self)?;
-        write_atomic(path, &bytes)
+        if path.extension().is_some_and(|e| e == "gz") {
+            use std::io::Write;
+            let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+            enc.write_all(&bytes)?;
+            write_atomic(path, &enc.finish()?)
+        } else {
+            write_atomic(path, &bytes)
+        }
     }
 
     /// Read and check the format name and version. A name ending in `.gz` is read through

@@ -117,13 +117,13 @@ enum Command {
     },
     /// Measure speed on a standard workload.
     Bench {
-        /// disc10k, oval10k (the base packs); disc1k, oval1k (their lowest tenth, the lid
-        /// lowered onto it); disc100k, disc1m (DISC10K copied 10 or 100 times in a row),
-        /// oval100k, oval1m (OVAL10K copied 5 × 2 or 10 × 10 times); all but the bases are
-        /// built in memory in seconds.
+        /// disc10k, oval10k (the base packs); disc1k, oval1k (their lowest tenth settled,
+        /// shipped); disc100k, disc1m (DISC10K copied 10 or 100 times in a row), oval100k,
+        /// oval1m (OVAL10K copied 5 × 2 or 10 × 10 times), built in memory in seconds;
+        /// disc1k-cut, oval1k-cut (the lowest tenth as cut, unsettled).
         #[arg(long, default_value = "disc10k")]
         workload: String,
-        /// For oval1k, oval10k, oval100k and oval1m: the dense pack to run (a specimen.json or pack.json; default: the shipped one).
+        /// For oval10k, oval100k, oval1m and oval1k-cut: the dense pack to run (a specimen.json or pack.json; default: the shipped one).
         #[arg(long)]
         from: Option<PathBuf>,
         /// Worker threads.
@@ -138,6 +138,10 @@ enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Write the final state to this file (discs: DISC10K's text format; ovals: a saved
+        /// world, gzipped if the name ends in .gz, that --from reads).
+        #[arg(long)]
+        save: Option<PathBuf>,
     },
 }
 
@@ -396,8 +400,16 @@ fn real_main() -> Result<i32> {
             steps,
             warmup,
             json,
+            save,
         } => {
-            let r = bench::run(&workload, from.as_deref(), threads, steps, warmup)?;
+            let r = bench::run(
+                &workload,
+                from.as_deref(),
+                threads,
+                steps,
+                warmup,
+                save.as_deref(),
+            )?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
             } else {

@@ -1386,6 +1386,83 @@ fn bench_prints_json() {
     assert_eq!(two["state_hash"].as_str(), Some(hash), "1 and 2 threads");
 }
 
+/// `bench --save` writes a pack that `--from` runs again: the shipped OVAL1K stepped and
+/// saved gzipped, then run as `oval10k --from` it (its 1 146 ovals); a disc pack saved as text
+/// with its box header; and the refusals (no timed step, `--from` with a disc workload).
+#[test]
+fn bench_saves_a_pack_that_from_reads() {
+    let dir = scratch("bench-save");
+    let oval = dir.join("oval1k.json.gz");
+    let out = arcdem()
+        .args([
+            "bench",
+            "--workload",
+            "oval1k",
+            "--steps",
+            "3",
+            "--warmup",
+            "0",
+        ])
+        .arg("--save")
+        .arg(&oval)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("saved: 1146 particles") && said.contains("carries"),
+        "{said}"
+    );
+    let out = arcdem()
+        .args([
+            "bench",
+            "--workload",
+            "oval10k",
+            "--json",
+            "--steps",
+            "2",
+            "--warmup",
+            "0",
+        ])
+        .arg("--from")
+        .arg(&oval)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["particles"], 1146);
+    let disc = dir.join("disc1k.txt");
+    let out = arcdem()
+        .args([
+            "bench",
+            "--workload",
+            "disc1k",
+            "--steps",
+            "3",
+            "--warmup",
+            "0",
+        ])
+        .arg("--save")
+        .arg(&disc)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let text = std::fs::read_to_string(&disc).unwrap();
+    assert!(text.starts_with("# DISC1K") && text.lines().next().unwrap().contains("box"));
+    assert_eq!(text.lines().count(), 1001);
+    let out = arcdem()
+        .args(["bench", "--workload", "disc1k", "--steps", "0"])
+        .output()
+        .unwrap();
+    assert!(refused(&out, "no timed step").contains("--steps 0"));
+    let out = arcdem()
+        .args(["bench", "--workload", "disc10k", "--steps", "1", "--from"])
+        .arg(&oval)
+        .output()
+        .unwrap();
+    assert!(refused(&out, "--from with discs").contains("--from applies to"));
+}
+
 /// `--dry-run` checks what a run would check and writes nothing: the paper preset's specimen
 /// fits the master pack it would pour (34 000 particles in 285 mm; `pack.file = ""` asks for a
 /// new pour instead of the shipped pack) at every δ of the paper's Series 1 by the estimate, the
