@@ -123,7 +123,12 @@ pub struct Summary {
     pub mean_vertical_wall_imbalance: f64,
     pub max_axial_strain: f64,
     pub records: usize,
+    /// The world's step count at the end: the steps of the saved specimen the run started
+    /// from (its pour and consolidation), the membrane's hold, and the shear.
     pub steps: u64,
+    /// The steps of the shear alone (after the membrane's hold); null for a run resumed from
+    /// a checkpoint written before arcdem kept the shear's first step.
+    pub shear_steps: Option<u64>,
     pub time_step_s: f64,
     /// Contact geometries that failed in the specimen (consolidation and shearing).
     pub geometry_failures: u64,
@@ -273,6 +278,7 @@ impl Summary {
             max_axial_strain: b.params.max_axial_strain,
             records: rec.len(),
             steps: world.step_index,
+            shear_steps: b.start_step.map(|k| world.step_index - k),
             time_step_s: world.params.dt,
             geometry_failures: world.geometry_failures(),
             initial_area_mm2: b.area0 * 1e6,

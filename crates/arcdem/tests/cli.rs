@@ -423,6 +423,7 @@ fn run_writes_every_output_with_its_columns_and_keys() {
             "max_axial_strain",
             "records",
             "steps",
+            "shear_steps",
             "time_step_s",
             "geometry_failures",
             "initial_area_mm2",
@@ -1674,6 +1675,9 @@ fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
     let first = rows[0][0] as u64;
     let hold = s["membrane_hold_steps"].as_u64().unwrap();
     let last = s["steps"].as_u64().unwrap();
+    // the shear's own steps: from the first record (the end of the hold) to the end
+    let shear = s["shear_steps"].as_u64().unwrap();
+    assert!(last - first <= shear && shear <= last - first + 1, "shear_steps {shear}");
     for (name, stop) in [
         ("flex-hold", first - hold / 2),
         ("flex-shear", (first + last) / 2),

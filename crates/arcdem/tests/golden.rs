@@ -125,6 +125,8 @@ fn exact_values_are_unchanged() {
             text(&specimen["void_ratio"]),
         ),
         ("steps", "123183", text(&s["steps"])),
+        // the shear alone (the rest is the pour and the consolidation)
+        ("shear_steps", "57383", text(&s["shear_steps"])),
         ("records", "51", text(&s["records"])),
         (
             "peak_stress_ratio_wall",
@@ -137,8 +139,10 @@ fn exact_values_are_unchanged() {
             format!("{:#018x}", fnv1a64(&history)),
         ),
         (
+            // was 0x155979bd658ee6be before the key shear_steps was added (the text without
+            // that line still hashes to it)
             "summary.json FNV-1a (but wall_time_s)",
-            "0x155979bd658ee6be",
+            "0x00b353391ee924c3",
             format!("{:#018x}", fnv1a64(summary_text.as_bytes())),
         ),
     ];

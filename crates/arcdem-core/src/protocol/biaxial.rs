@@ -251,6 +251,10 @@ pub struct Biaxial {
     pub ramp_time: f64,
     /// Simulated time at the start (s).
     pub start_time: f64,
+    /// The world's step index at the start of shearing (after the membrane's hold); `None`
+    /// while holding, and in a checkpoint written before it was kept.
+    #[serde(default)]
+    pub start_step: Option<u64>,
     /// Records so far.
     pub records: Vec<BiaxialRecord>,
     /// Strain of the next record.
@@ -364,6 +368,7 @@ impl Biaxial {
             platen_speed: 0.0,
             ramp_time: 0.0,
             start_time: world.time,
+            start_step: None,
             records: Vec::new(),
             next_record: 0.0,
             done: false,
@@ -482,6 +487,7 @@ impl Biaxial {
             0.0
         };
         self.start_time = world.time;
+        self.start_step = Some(world.step_index);
         self.holding = false;
         world.params.local_damping = self.params.local_damping;
         if let Some(m) = &self.membrane {
