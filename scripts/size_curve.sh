@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The size curve against each base, measured so that the host's swings cancel: every size runs
+# between two runs of its 10k base (base, size, base, one thread each, one after another on an
+# otherwise idle machine) and its ratio is its rate over the mean of the two base rates around
+# it; REPS such triplets per size. (Side by side on two cores would not do: a million-particle
+# run evicts the 10k base from the shared L3.) Prints one line per triplet and a Markdown table
+# of the median ratios; raw JSON lines go to ${OUT:-target/size}/results.jsonl.
+#
+#   scripts/size_curve.sh            REPS=3, each run about 10 s
+set -eu
+cd "$(dirname "$0")/.."
+reps=${REPS:-3}
+out=${OUT:-target/size}; mkdir -p "$out"; : > "$out/results.jsonl"
+cargo build --release -q -p arcdem
+bin=target/release/arcdem
+# workload steps warm-up (about 10 s each on one core of the 2026 host)
+declare -A steps=([disc10k]=10000 [disc1k]=100000 [disc100k]=800 [disc1m]=80
+                  [oval10k]=2000 [oval1k]=20000 [oval100k]=160 [oval1m]=16)
+declare -A warm=([disc10k]=2000 [disc1k]=2000 [disc100k]=200 [disc1m]=10
+                 [oval10k]=300 [oval1k]=300 [oval100k]=20 [oval1m]=3)
+rate() { # workload -> M particle-steps/s
+  "$bin" bench --workload "$1" --threads 1 --steps "${steps[$1]}" --warmup "${warm[$1]}" --json |
+    tee -a "$out/results.jsonl" |
+    python3 -c 'import json,sys; print("%.4f" % (json.load(sys.stdin)["particle_steps_per_second"] / 1e6))'
+}
+table=$(mktemp); trap 'rm -f "$table"' EXIT
+for base in disc10k oval10k; do
+  for wl in "${base/10k/1k}" "${base/10k/100k}" "${base/10k/1m}"; do
+    for r in $(seq "$reps"); do
+      a=$(rate "$base"); s=$(rate "$wl"); b=$(rate "$base")
+      q=$(python3 -c "print('%.3f' % ($s / (($a + $b) / 2)))")
+      echo "$wl: $s M/s between $base $a and $b: $q" >&2
+      echo "$base $wl $s $a $b $q" >> "$table"
+    done
+  done
+done
+python3 - "$table" <<'PY'
+import statistics, sys
+rows = [l.split() for l in open(sys.argv[1])]
+print("| workload | its base | rate (M/s), median | base around it (M/s), median | / base, median | / base, each triplet |")
+print("|---|---|---|---|---|---|")
+seen = []
+for r in rows:
+    if r[1] not in seen:
+        seen.append(r[1])
+for wl in seen:
+    rs = [r for r in rows if r[1] == wl]
+    med = lambda k: statistics.median(float(r[k]) for r in rs)
+    around = statistics.median((float(r[3]) + float(r[4])) / 2 for r in rs)
+    print(f"| {wl} | {rs[0][0]} | {med(2):.2f} | {around:.2f} | {med(5):.3f} | {', '.join(r[5] for r in rs)} |")
+PY
