@@ -1677,7 +1677,10 @@ fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
     let last = s["steps"].as_u64().unwrap();
     // the shear's own steps: from the first record (the end of the hold) to the end
     let shear = s["shear_steps"].as_u64().unwrap();
-    assert!(last - first <= shear && shear <= last - first + 1, "shear_steps {shear}");
+    assert!(
+        last - first <= shear && shear <= last - first + 1,
+        "shear_steps {shear}"
+    );
     for (name, stop) in [
         ("flex-hold", first - hold / 2),
         ("flex-shear", (first + last) / 2),
