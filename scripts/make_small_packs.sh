@@ -6,7 +6,9 @@
 #                                     200 kPa), 100 000 steps until its walls carry their targets
 # Each run prints how still the pack is when saved (fastest particle, kinetic energy, what each
 # servo wall carries); about 40 s and 60 s on one core. Rebuild arcdem afterwards (the packs are
-# compiled in). Made this way on 2026-12-21 (docs/performance.md, "Benchmark workloads").
+# compiled in; the build before needs the old files in place, as a checkout has them) and run
+# `cargo test --release -p arcdem the_shipped_small_packs_are_settled`. Made this way on
+# 2026-12-21 (docs/performance.md, "Benchmark workloads").
 set -eu
 cd "$(dirname "$0")/.."
 cargo build --release -p arcdem

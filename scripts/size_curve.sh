@@ -6,13 +6,16 @@
 # run evicts the 10k base from the shared L3.) Prints one line per triplet and a Markdown table
 # of the median ratios; raw JSON lines go to ${OUT:-target/size}/results.jsonl.
 #
-#   scripts/size_curve.sh            REPS=3, each run about 10 s
+#   scripts/size_curve.sh                    REPS=3, each run 8-18 s, about 17 minutes in all
+#   FAMILIES=oval10k scripts/size_curve.sh   the ovals only (FAMILIES="disc10k oval10k")
+# The first line of results.jsonl names the commit the binary was built from.
 set -eu
 cd "$(dirname "$0")/.."
 reps=${REPS:-3}
 out=${OUT:-target/size}; mkdir -p "$out"; : > "$out/results.jsonl"
 cargo build --release -q -p arcdem
 bin=target/release/arcdem
+echo "{\"commit\": \"$(git describe --always --dirty 2>/dev/null || echo unknown)\", \"date\": \"$(date -u +%FT%TZ)\"}" >> "$out/results.jsonl"
 # workload steps warm-up (about 10 s each on one core of the 2026 host)
 declare -A steps=([disc10k]=10000 [disc1k]=100000 [disc100k]=800 [disc1m]=80
                   [oval10k]=2000 [oval1k]=20000 [oval100k]=160 [oval1m]=16)
@@ -24,7 +27,7 @@ rate() { # workload -> M particle-steps/s
     python3 -c 'import json,sys; print("%.4f" % (json.load(sys.stdin)["particle_steps_per_second"] / 1e6))'
 }
 table=$(mktemp); trap 'rm -f "$table"' EXIT
-for base in disc10k oval10k; do
+for base in ${FAMILIES:-disc10k oval10k}; do
   for wl in "${base/10k/1k}" "${base/10k/100k}" "${base/10k/1m}"; do
     for r in $(seq "$reps"); do
       a=$(rate "$base"); s=$(rate "$wl"); b=$(rate "$base")

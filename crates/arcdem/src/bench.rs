@@ -98,9 +98,9 @@ fn disc_pack(text: &str, origin: &str) -> Result<World> {
     let mut walls = None;
     for (ln, line) in text.lines().enumerate() {
         if let Some(head) = line.strip_prefix('#') {
-            if let Some((_, b)) = head.split_once("box") {
-                let v: Vec<f64> = b
-                    .split_whitespace()
+            let mut words = head.split_whitespace();
+            if words.any(|w| w == "box") {
+                let v: Vec<f64> = words
                     .map(|t| t.parse::<f64>())
                     .collect::<std::result::Result<_, _>>()
                     .with_context(|| format!("{origin} line {}: box x0 x1 y0 y1", ln + 1))?;
@@ -165,9 +165,8 @@ fn disc_pack_text(world: &World, name: &str) -> Result<String> {
     let (x0, x1) = (wall(Vec2::new(1.0, 0.0))?.x, wall(Vec2::new(-1.0, 0.0))?.x);
     let (y0, y1) = (wall(Vec2::new(0.0, 1.0))?.y, wall(Vec2::new(0.0, -1.0))?.y);
     let p = &world.particles;
-    let mut out = format!(
-        "# {name} settled packing: id x y diameter vx vy (SI). box {x0:e} {x1:e} {y0:e} {y1:e}\n"
-    );
+    let mut out =
+        format!("# {name}: id x y diameter vx vy (SI). box {x0:e} {x1:e} {y0:e} {y1:e}\n");
     for i in 0..p.len() {
         let shape = &world.shapes[p.shape[i] as usize];
         if !shape.is_disc() {
@@ -232,7 +231,13 @@ fn load(name: &str, from: Option<&Path>) -> Result<Workload> {
     if from.is_some() && !matches!(name, "oval10k" | "oval100k" | "oval1m" | "oval1k-cut") {
         bail!(
             "--from applies to oval10k, oval100k, oval1m and oval1k-cut (the pack they are \
-             made of), not to --workload {name}"
+             made of), not to --workload {name}{}",
+            if name == "oval1k" {
+                " (oval1k is the shipped settled pack; the lowest tenth of a pack of yours is \
+                 oval1k-cut --from)"
+            } else {
+                ""
+            }
         );
     }
     let oval = |make: &dyn Fn(World, &LawSpec) -> Result<World>| -> Result<Workload> {
@@ -378,8 +383,10 @@ pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World>
 /// were. A servo lid (OVAL10K's) is lowered onto the layer's highest point and pushes with its
 /// old target plus the weight of the particles left out, and a lateral wall's servo target is
 /// scaled with the height between the lid and the floor (the same stress). A lid without a
-/// servo (DISC10K's, fixed far above a free surface) keeps a tenth of its height above the
-/// floor: the layer is then a pack under gravity alone.
+/// servo far above a free surface (DISC10K's) stays fixed at a tenth of its height above the
+/// floor, where it is still clear of the layer: the layer is then a pack under gravity alone;
+/// any other lid without a servo (a platen that held the pack, as in a checkpoint of the
+/// shear) is refused: what it carried is not saved.
 /// The layer is not settled when it is built: cut loose from the load above it springs back
 /// and rearranges for tens of thousands of steps. The workloads `disc1k-cut`/`oval1k-cut`;
 /// the shipped `disc1k`/`oval1k` are these layers stepped until still
@@ -451,6 +458,11 @@ pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
         .iter_mut()
         .find(|w| along(Vec2::new(0.0, -1.0))(w)))
     .context("the lowest tenth needs a top wall (normal (0, −1))")?;
+    let largest = base
+        .shapes
+        .iter()
+        .map(|s| s.bounding_radius())
+        .fold(0.0, f64::max);
     let height_ratio = (top - floor) / (lid.point.y - floor);
     match lid.normal_control {
         AxisControl::Servo {
@@ -469,11 +481,26 @@ pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
                 memory,
             };
         }
-        // a lid that pushes nothing (DISC10K's, far above a free surface) stays so: it keeps
-        // the same share of the height above the floor (a tenth), and the layer becomes a
-        // pack under gravity alone with its own free surface
         AxisControl::Velocity { .. } => {
-            lid.point.y = floor + (lid.point.y - floor) * keep as f64 / n as f64;
+            let tenth = floor + (lid.point.y - floor) * keep as f64 / n as f64;
+            lid.velocity = Vec2::ZERO;
+            lid.normal_feed_forward = 0.0;
+            if tenth > top + 2.0 * largest {
+                // a lid far above a free surface (DISC10K's) stays so: fixed, at the same
+                // share of the height above the floor (a tenth); the layer becomes a pack
+                // under gravity alone with its own free surface
+                lid.point.y = tenth;
+                lid.normal_control = AxisControl::Velocity { speed: 0.0 };
+            } else {
+                // a prescribed lid that held the pack (a sheared checkpoint's platen): what it
+                // carried is not saved, so no servo target would bring the layer back under
+                // its load (with none, the released layer flies apart)
+                bail!(
+                    "the lowest tenth needs a top wall that is a servo wall or fixed far above \
+                     the pack; this one is velocity-controlled and within reach of it (a specimen \
+                     or pack file has a servo lid, a checkpoint of the shear does not)"
+                );
+            }
         }
     }
     for w in out.walls.iter_mut().filter(|w| w.normal.x.abs() > 0.5) {
@@ -548,18 +575,25 @@ pub fn run(
 
 /// Write a workload's state to `path`: the disc workloads in DISC10K's text format
 /// ([`disc_pack`]: positions and velocities; angles, spins and springs are dropped), the
-/// ovals as a saved world (format `bench-pack`, its springs, walls and servo controls kept,
+/// ovals as a saved world (format `arcdem-bench-pack`, its springs, walls and servo controls kept,
 /// gzipped when the name ends in `.gz`), which `--from` and the shipped `oval1k` read.
 fn save_pack(name: &str, wl: &Workload, stepped: u64, path: &Path) -> Result<()> {
     let made_by = format!("arcdem bench --workload {name}, {stepped} steps");
     match &wl.saved {
         None => {
+            if path.extension().is_some_and(|e| e == "gz") {
+                bail!(
+                    "--save {}: a disc pack is written as text (disc10k.txt's format); give a \
+                     name that does not end in .gz",
+                    path.display()
+                );
+            }
             let label = name.trim_end_matches("-cut").to_uppercase();
             let text = disc_pack_text(&wl.world, &format!("{label} ({made_by})"))?;
             crate::output::write_atomic(path, text.as_bytes())
         }
         Some(saved) => SavedWorld::capture(
-            "bench-pack",
+            "arcdem-bench-pack",
             &wl.world,
             &saved.mix,
             &saved.law,
@@ -575,7 +609,8 @@ fn save_pack(name: &str, wl: &Workload, stepped: u64, path: &Path) -> Result<()>
 fn stillness(w: &World) -> String {
     let vmax = w.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
     let mut s = format!(
-        "saved: {} particles, fastest {vmax:.3e} m/s, kinetic energy {:.3e} J/m",
+        "saved: {} particles, fastest {vmax:.3e} m/s, kinetic energy {:.3e} (J/m; J for the \
+         disc packs' sphere masses)",
         w.particles.len(),
         w.kinetic_energy()
     );
@@ -585,7 +620,7 @@ fn stillness(w: &World) -> String {
                 "; wall ({:+.0}, {:+.0}) carries {:.4e} N/m of {target:.4e}",
                 wall.normal.x,
                 wall.normal.y,
-                -wall.force.dot(wall.normal)
+                wall.normal_force()
             ));
         }
     }
@@ -785,10 +820,12 @@ mod tests {
         }
     }
 
-    /// The shipped small packs are the cut layers settled: 1 000 discs and 1 146 ovals, as
-    /// still as their 10k bases (fastest particle, kinetic energy per particle), with no more
-    /// neighbour-list rebuilds, OVAL1K's four servo walls carrying their targets, and about the
-    /// bases' coordination numbers (a thin layer has more of its particles on the walls).
+    /// The shipped small packs are the cut layers settled: 1 000 discs and 1 146 ovals, far
+    /// stiller than the raw cut stepped as long (a hundredth of its kinetic energy or less),
+    /// as still as their 10k bases (fastest particle, kinetic energy per particle), with no
+    /// more neighbour-list rebuilds, OVAL1K's four servo walls carrying their targets, and
+    /// about the bases' coordination numbers (a thin layer has more of its particles on the
+    /// walls).
     #[test]
     fn the_shipped_small_packs_are_settled() {
         for (small, base, steps) in [("disc1k", "disc10k", 4_000), ("oval1k", "oval10k", 1_000)] {
@@ -796,12 +833,20 @@ mod tests {
                 workload(small, None).unwrap(),
                 workload(base, None).unwrap(),
             );
+            let mut cut = workload(&format!("{small}-cut"), None).unwrap();
             assert_eq!(a.particles.len(), b.particles.len().div_ceil(10));
+            assert_eq!(a.particles.len(), cut.particles.len());
             let (ra, rb) = (a.neighbours.builds, b.neighbours.builds);
             for _ in 0..steps {
                 a.step().unwrap();
                 b.step().unwrap();
+                cut.step().unwrap();
             }
+            let (ka, kc) = (a.kinetic_energy(), cut.kinetic_energy());
+            assert!(
+                ka <= 0.01 * kc,
+                "{small}: {ka} against the fresh cut's {kc}"
+            );
             let per = |w: &World| w.kinetic_energy() / w.particles.len() as f64;
             assert!(
                 max_speed(&a) <= max_speed(&b) && per(&a) <= per(&b),
@@ -819,7 +864,7 @@ mod tests {
             );
             for wall in &a.walls {
                 if let AxisControl::Servo { target, .. } = wall.normal_control {
-                    let carried = -wall.force.dot(wall.normal);
+                    let carried = wall.normal_force();
                     assert!(
                         (carried - target).abs() < 0.02 * target,
                         "{small}: a wall carries {carried} N/m of {target}"

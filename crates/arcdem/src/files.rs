@@ -2,7 +2,8 @@
 //! run checkpoints (`checkpoint.json`). One JSON layout, versioned:
 //!
 //! ```text
-//! { "format": "arcdem-pack" | "arcdem-specimen" | "arcdem-checkpoint", "version": 1,
+//! { "format": "arcdem-pack" | "arcdem-specimen" | "arcdem-checkpoint"
+//!             | "arcdem-bench-pack" (`arcdem bench --save`, read by `bench --from` only), "version": 1,
 //!   "mix": {classes: [{shape, number_ratio}], density}, "law": {kind, …},
 //!   "info": {…what the file is: pack or specimen measures, or the checkpoint's stage…},
 //!   "state": {params, time, step_index,
@@ -224,6 +225,17 @@ mod tests {
         let a = SavedWorld::<u32>::load(&plain, "arcdem-pack").unwrap();
         let b = SavedWorld::<u32>::load(&gz, "arcdem-pack").unwrap();
         assert_eq!(a.state, b.state);
+        // `save` gzips a name ending in .gz itself
+        let saved = dir.join("saved.json.gz");
+        a.save(&saved).unwrap();
+        let head = std::fs::read(&saved).unwrap();
+        assert_eq!(&head[..2], &[0x1f, 0x8b], "a gzip stream");
+        assert_eq!(
+            SavedWorld::<u32>::load(&saved, "arcdem-pack")
+                .unwrap()
+                .state,
+            a.state
+        );
         let e = refusal(SavedWorld::<u32>::load(
             &dir.join("missing.json"),
             "arcdem-pack",

@@ -126,8 +126,8 @@ pub struct Summary {
     /// The world's step count at the end: the steps of the saved specimen the run started
     /// from (its pour and consolidation), the membrane's hold, and the shear.
     pub steps: u64,
-    /// The steps of the shear alone (after the membrane's hold); null for a run resumed from
-    /// a checkpoint written before arcdem kept the shear's first step.
+    /// The steps of the shear alone (after the membrane's hold); null only when the shear has
+    /// no record yet.
     pub shear_steps: Option<u64>,
     pub time_step_s: f64,
     /// Contact geometries that failed in the specimen (consolidation and shearing).
@@ -278,7 +278,12 @@ impl Summary {
             max_axial_strain: b.params.max_axial_strain,
             records: rec.len(),
             steps: world.step_index,
-            shear_steps: b.start_step.map(|k| world.step_index - k),
+            // (a checkpoint written before `start_step` was kept: the first record is taken
+            // at the shear's first step)
+            shear_steps: b
+                .start_step
+                .or_else(|| b.records.first().map(|r| r.step.saturating_sub(1)))
+                .map(|k| world.step_index - k),
             time_step_s: world.params.dt,
             geometry_failures: world.geometry_failures(),
             initial_area_mm2: b.area0 * 1e6,

@@ -1432,6 +1432,14 @@ fn bench_saves_a_pack_that_from_reads() {
     assert_ok(&out);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["particles"], 1146);
+    // saved after 3 steps and run 2 more: the bits of 5 steps straight through (the saved
+    // world carries its springs, walls and servos; the lens hints it does not carry change no
+    // bit)
+    let straight = bench_json("oval1k", 5, 0);
+    assert_eq!(
+        v["state_hash"], straight["state_hash"],
+        "save and --from continue the run"
+    );
     let disc = dir.join("disc1k.txt");
     let out = arcdem()
         .args([
@@ -1462,6 +1470,18 @@ fn bench_saves_a_pack_that_from_reads() {
         .output()
         .unwrap();
     assert!(refused(&out, "--from with discs").contains("--from applies to"));
+    let out = arcdem()
+        .args(["bench", "--workload", "oval1k", "--steps", "1", "--from"])
+        .arg(&oval)
+        .output()
+        .unwrap();
+    assert!(refused(&out, "--from with the shipped oval1k").contains("oval1k-cut --from"));
+    let out = arcdem()
+        .args(["bench", "--workload", "disc1k", "--steps", "1", "--save"])
+        .arg(dir.join("disc1k.txt.gz"))
+        .output()
+        .unwrap();
+    assert!(refused(&out, "a gzipped disc pack").contains("written as text"));
 }
 
 /// `--dry-run` checks what a run would check and writes nothing: the paper preset's specimen
@@ -1677,10 +1697,7 @@ fn a_flexible_run_writes_the_membrane_outputs_and_resumes_bit_for_bit() {
     let last = s["steps"].as_u64().unwrap();
     // the shear's own steps: from the first record (the end of the hold) to the end
     let shear = s["shear_steps"].as_u64().unwrap();
-    assert!(
-        last - first <= shear && shear <= last - first + 1,
-        "shear_steps {shear}"
-    );
+    assert_eq!(shear, last - first + 1, "shear_steps");
     for (name, stop) in [
         ("flex-hold", first - hold / 2),
         ("flex-shear", (first + last) / 2),
