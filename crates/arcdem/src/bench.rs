@@ -38,6 +38,44 @@ pub struct BenchResult {
     /// The instruction set the binary was built for: `x86-64-v3` (AVX2 and FMA, the project's
     /// `.cargo/config.toml`) or `baseline` (any CPU of its architecture).
     pub build_target: &'static str,
+    /// Over the timed steps, the share of the machine's CPU time (all CPUs, /proc/stat) that
+    /// the hypervisor gave to others ("steal") and that was idle; null where /proc/stat is not
+    /// available. A virtual machine's steal and a busy neighbour are what make rates swing
+    /// from run to run: a run with a steal share of a few per cent is not a fair sample.
+    pub host_steal_fraction: Option<f64>,
+    pub cpu_idle_fraction: Option<f64>,
+}
+
+/// The machine's CPU time so far, from the `cpu` line of /proc/stat (Linux), in clock
+/// ticks: (total of user … steal, idle + iowait, steal).
+fn cpu_ticks() -> Option<(u64, u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = stat.lines().find(|l| l.starts_with("cpu "))?;
+    let v: Vec<u64> = line
+        .split_whitespace()
+        .skip(1)
+        .map(|t| t.parse().ok())
+        .collect::<Option<_>>()?;
+    // user nice system idle iowait irq softirq steal (guest time is inside user)
+    let (idle, steal) = (v.get(3)? + v.get(4)?, *v.get(7)?);
+    Some((v.iter().take(8).sum(), idle, steal))
+}
+
+/// (steal, idle) shares of the CPU time between two [`cpu_ticks`] readings.
+fn cpu_shares(
+    a: Option<(u64, u64, u64)>,
+    b: Option<(u64, u64, u64)>,
+) -> (Option<f64>, Option<f64>) {
+    match (a, b) {
+        (Some(a), Some(b)) if b.0 > a.0 => {
+            let total = (b.0 - a.0) as f64;
+            (
+                Some((b.2 - a.2) as f64 / total),
+                Some((b.1 - a.1) as f64 / total),
+            )
+        }
+        _ => (None, None),
+    }
 }
 
 /// The instruction set this binary was built for (see [`BenchResult::build_target`]).
@@ -545,11 +583,13 @@ pub fn run(
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let builds0 = w.neighbours.builds;
+        let ticks0 = cpu_ticks();
         let t = Instant::now();
         for _ in 0..steps {
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let wall = t.elapsed().as_secs_f64();
+        let (steal, idle) = cpu_shares(ticks0, cpu_ticks());
         let n = w.particles.len();
         let result = BenchResult {
             workload: workload.to_string(),
@@ -564,6 +604,8 @@ pub fn run(
             peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
             state_hash: format!("{:016x}", w.state_hash()),
             build_target: build_target(),
+            host_steal_fraction: steal,
+            cpu_idle_fraction: idle,
         };
         if let Some(path) = save {
             save_pack(workload, &wl, warmup + steps, path)?;

@@ -413,8 +413,16 @@ fn real_main() -> Result<i32> {
             if json {
                 println!("{}", serde_json::to_string(&r)?);
             } else {
+                let host = match (r.host_steal_fraction, r.cpu_idle_fraction) {
+                    (Some(steal), Some(idle)) => format!(
+                        ", CPU time stolen by the host {:.1} %, idle {:.1} %",
+                        100.0 * steal,
+                        100.0 * idle
+                    ),
+                    _ => String::new(),
+                };
                 println!(
-                    "{}: {} particles, {} threads: {:.3e} particle-steps/s, {:.2} contacts per particle, {} rebuilds, state {}, built for {}",
+                    "{}: {} particles, {} threads: {:.3e} particle-steps/s, {:.2} contacts per particle, {} rebuilds, state {}, built for {}{host}",
                     r.workload, r.particles, r.threads, r.particle_steps_per_second, r.contacts_per_particle, r.neighbour_rebuilds, r.state_hash, r.build_target
                 );
             }

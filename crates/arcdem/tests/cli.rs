@@ -1341,9 +1341,17 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
             "peak_memory_bytes_per_particle",
             "state_hash",
             "build_target",
+            "host_steal_fraction",
+            "cpu_idle_fraction",
         ],
         workload,
     );
+    for key in ["host_steal_fraction", "cpu_idle_fraction"] {
+        // null only where /proc/stat cannot be read (not on Linux)
+        if let Some(f) = v[key].as_f64() {
+            assert!((0.0..=1.0).contains(&f), "{key} {f}");
+        }
+    }
     assert!(["x86-64-v3", "baseline"].contains(&v["build_target"].as_str().unwrap()));
     assert_eq!(v["workload"], workload);
     assert_eq!(v["steps"], steps);
