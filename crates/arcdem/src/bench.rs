@@ -61,18 +61,24 @@ fn cpu_ticks() -> Option<(u64, u64, u64)> {
     Some((v.iter().take(8).sum(), idle, steal))
 }
 
-/// (steal, idle) shares of the CPU time between two [`cpu_ticks`] readings.
+/// (steal, idle) shares of the CPU time between two [`cpu_ticks`] readings, each in [0, 1];
+/// none when no tick passed (a run shorter than a clock tick) or a counter went back (the
+/// kernel lets iowait, and on some hypervisors idle and steal, decrease).
 fn cpu_shares(
     a: Option<(u64, u64, u64)>,
     b: Option<(u64, u64, u64)>,
 ) -> (Option<f64>, Option<f64>) {
-    match (a, b) {
-        (Some(a), Some(b)) if b.0 > a.0 => {
-            let total = (b.0 - a.0) as f64;
-            (
-                Some((b.2 - a.2) as f64 / total),
-                Some((b.1 - a.1) as f64 / total),
-            )
+    let (Some(a), Some(b)) = (a, b) else {
+        return (None, None);
+    };
+    match (
+        b.0.checked_sub(a.0),
+        b.1.checked_sub(a.1),
+        b.2.checked_sub(a.2),
+    ) {
+        (Some(total), Some(idle), Some(steal)) if total > 0 => {
+            let share = |x: u64| (x as f64 / total as f64).clamp(0.0, 1.0);
+            (Some(share(steal)), Some(share(idle)))
         }
         _ => (None, None),
     }
@@ -573,6 +579,15 @@ pub fn run(
     if steps == 0 {
         bail!("--steps 0: at least one timed step is needed for a rate");
     }
+    if let Some(path) = save.filter(|p| p.extension().is_some_and(|e| e == "gz")) {
+        if workload.starts_with("disc") {
+            bail!(
+                "--save {}: a disc pack is written as text (disc10k.txt's format); give a \
+                 name that does not end in .gz",
+                path.display()
+            );
+        }
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
@@ -939,5 +954,19 @@ mod tests {
             load("disc1k", Some(Path::new("x.json"))).err().unwrap()
         );
         assert!(e.contains("--from") && e.contains("disc1k"), "{e}");
+    }
+
+    /// The CPU-time shares: a plain interval, no tick passed, a counter gone back.
+    #[test]
+    fn cpu_shares_are_shares_or_none() {
+        let (steal, idle) = cpu_shares(Some((1000, 400, 10)), Some((1200, 450, 14)));
+        assert_eq!((steal, idle), (Some(0.02), Some(0.25)));
+        let same = Some((1000, 400, 10));
+        assert_eq!(cpu_shares(same, same), (None, None));
+        assert_eq!(cpu_shares(same, Some((1200, 390, 14))), (None, None));
+        assert_eq!(cpu_shares(None, Some((1200, 450, 14))), (None, None));
+        if let Some(t) = cpu_ticks() {
+            assert!(t.0 >= t.1 + t.2, "{t:?}");
+        }
     }
 }

@@ -1347,7 +1347,7 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
         workload,
     );
     for key in ["host_steal_fraction", "cpu_idle_fraction"] {
-        // null only where /proc/stat cannot be read (not on Linux)
+        // null where /proc/stat cannot be read or the run was shorter than a clock tick
         if let Some(f) = v[key].as_f64() {
             assert!((0.0..=1.0).contains(&f), "{key} {f}");
         }
