@@ -969,4 +969,16 @@ mod tests {
             assert!(t.0 >= t.1 + t.2, "{t:?}");
         }
     }
+
+    /// A velocity-controlled lid within reach of the layer (a platen that held the pack, as in
+    /// a checkpoint of the shear) is refused: what it carried is not saved.
+    #[test]
+    fn a_lid_on_the_pack_without_a_servo_is_refused() {
+        let mut base = disc10k().unwrap();
+        let lid = base.walls.iter_mut().find(|w| w.normal.y < -0.5).unwrap();
+        // DISC10K's free surface is at 0.084 m: a platen resting on it
+        lid.point.y = 0.0842;
+        let e = format!("{:#}", lowest_tenth(&base, &disc10k_law()).err().unwrap());
+        assert!(e.contains("velocity-controlled"), "{e}");
+    }
 }

@@ -760,6 +760,42 @@ fn resume_after_a_stop_equals_the_uninterrupted_run() {
     assert!(!dir.join("checkpoint.json").exists());
 }
 
+/// A checkpoint written before arcdem kept the shear's first step (`start_step`, added with
+/// `shear_steps`) resumes to the same `shear_steps`: it is then taken from the first record.
+#[test]
+fn a_checkpoint_without_start_step_gives_the_same_shear_steps() {
+    let dir = root().join("no-start-step");
+    copy_files(stopped(), &dir);
+    let path = dir.join("checkpoint.json");
+    let mut ckpt = json(path.clone());
+    fn drop_key(v: &mut Value, key: &str) -> usize {
+        match v {
+            Value::Object(m) => {
+                let here = m.remove(key).is_some() as usize;
+                here + m.values_mut().map(|x| drop_key(x, key)).sum::<usize>()
+            }
+            Value::Array(a) => a.iter_mut().map(|x| drop_key(x, key)).sum(),
+            _ => 0,
+        }
+    }
+    assert_eq!(
+        drop_key(&mut ckpt, "start_step"),
+        1,
+        "the checkpoint kept start_step"
+    );
+    std::fs::write(&path, serde_json::to_vec(&ckpt).unwrap()).unwrap();
+    let out = arcdem()
+        .arg("resume")
+        .arg("--quiet")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let s = json(dir.join("summary.json"));
+    assert_eq!(s["shear_steps"], full().summary["shear_steps"]);
+    assert!(s["shear_steps"].as_u64().unwrap() > 0);
+}
+
 #[test]
 fn resume_refuses_a_finished_run() {
     assert_resume_refused(
