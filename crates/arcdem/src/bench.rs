@@ -195,19 +195,26 @@ fn disc_pack(text: &str, origin: &str) -> Result<World> {
     Ok(w)
 }
 
-/// `world` (all discs, four walls ±x, ±y) in [`disc_pack`]'s text format, positions and
-/// velocities to the last bit (angles, spins and springs are not kept).
-fn disc_pack_text(world: &World, name: &str) -> Result<String> {
-    let wall = |n: Vec2| {
+/// The box of `world`'s walls whose normals are +x, −x, +y, −y: [x0, x1, y0, y1] (m);
+/// `what` names the caller in the error for a missing wall.
+fn wall_box(world: &World, what: &str) -> Result<[f64; 4]> {
+    let find = |n: Vec2| {
         world
             .walls
             .iter()
             .find(|w| (w.normal - n).norm() < 1e-9)
             .map(|w| w.point)
-            .with_context(|| format!("a disc pack needs a wall with normal ({}, {})", n.x, n.y))
+            .with_context(|| format!("{what} needs a wall with normal ({}, {})", n.x, n.y))
     };
-    let (x0, x1) = (wall(Vec2::new(1.0, 0.0))?.x, wall(Vec2::new(-1.0, 0.0))?.x);
-    let (y0, y1) = (wall(Vec2::new(0.0, 1.0))?.y, wall(Vec2::new(0.0, -1.0))?.y);
+    let (x0, x1) = (find(Vec2::new(1.0, 0.0))?.x, find(Vec2::new(-1.0, 0.0))?.x);
+    let (y0, y1) = (find(Vec2::new(0.0, 1.0))?.y, find(Vec2::new(0.0, -1.0))?.y);
+    Ok([x0, x1, y0, y1])
+}
+
+/// `world` (all discs, four walls ±x, ±y) in [`disc_pack`]'s text format, positions and
+/// velocities to the last bit (angles, spins and springs are not kept).
+fn disc_pack_text(world: &World, name: &str) -> Result<String> {
+    let [x0, x1, y0, y1] = wall_box(world, "a disc pack")?;
     let p = &world.particles;
     let mut out =
         format!("# {name}: id x y diameter vx vy (SI). box {x0:e} {x1:e} {y0:e} {y1:e}\n");
@@ -242,16 +249,14 @@ const OVAL1K_GZ: &[u8] = include_bytes!("../data/oval1k.json.gz");
 /// A saved oval pack: `--from`'s, or the shipped OVAL10K.
 fn oval_saved(from: Option<&Path>) -> Result<SavedWorld<serde_json::Value>> {
     match from {
-        Some(path) => parse_saved(&crate::files::read_text(path)?, &path.display().to_string()),
-        None => parse_saved(
+        Some(path) => {
+            SavedWorld::parse_any(&crate::files::read_text(path)?, &path.display().to_string())
+        }
+        None => SavedWorld::parse_any(
             &crate::files::gunzip_text(OVAL10K_GZ).context("the shipped OVAL10K pack")?,
             "the shipped OVAL10K pack",
         ),
     }
-}
-
-fn parse_saved(text: &str, origin: &str) -> Result<SavedWorld<serde_json::Value>> {
-    SavedWorld::parse_any(text, origin)
 }
 
 /// The standard workloads: the two base packs, their small settled packs and their tiled
@@ -299,7 +304,7 @@ fn load(name: &str, from: Option<&Path>) -> Result<Workload> {
         "disc1m" => disc(tiled(&disc10k()?, &disc10k_law(), 100, 1)?),
         "disc1k-cut" => disc(lowest_tenth(&disc10k()?, &disc10k_law())?),
         "oval1k" => {
-            let saved = parse_saved(
+            let saved = SavedWorld::parse_any(
                 &crate::files::gunzip_text(OVAL1K_GZ).context("the shipped OVAL1K pack")?,
                 "the shipped OVAL1K pack",
             )?;
@@ -328,15 +333,7 @@ fn load(name: &str, from: Option<&Path>) -> Result<Workload> {
 /// Built in about a second for a million particles, never shipped.
 pub fn tiled(base: &World, law: &LawSpec, nx: usize, ny: usize) -> Result<World> {
     let st = base.state();
-    let find = |n: Vec2| {
-        base.walls
-            .iter()
-            .find(|w| (w.normal - n).norm() < 1e-9)
-            .map(|w| w.point)
-            .with_context(|| format!("tiling needs a wall with normal ({}, {})", n.x, n.y))
-    };
-    let (x0, x1) = (find(Vec2::new(1.0, 0.0))?.x, find(Vec2::new(-1.0, 0.0))?.x);
-    let (y0, y1) = (find(Vec2::new(0.0, 1.0))?.y, find(Vec2::new(0.0, -1.0))?.y);
+    let [x0, x1, y0, y1] = wall_box(base, "tiling")?;
     let (w, h) = (x1 - x0, y1 - y0);
     let n = st.particles.x.len();
     let mut out = st.clone();
@@ -638,13 +635,7 @@ fn save_pack(name: &str, wl: &Workload, stepped: u64, path: &Path) -> Result<()>
     let made_by = format!("arcdem bench --workload {name}, {stepped} steps");
     match &wl.saved {
         None => {
-            if path.extension().is_some_and(|e| e == "gz") {
-                bail!(
-                    "--save {}: a disc pack is written as text (disc10k.txt's format); give a \
-                     name that does not end in .gz",
-                    path.display()
-                );
-            }
+            // (a .gz name was refused by `run` before the first step)
             let label = name.trim_end_matches("-cut").to_uppercase();
             let text = disc_pack_text(&wl.world, &format!("{label} ({made_by})"))?;
             crate::output::write_atomic(path, text.as_bytes())
@@ -661,10 +652,15 @@ fn save_pack(name: &str, wl: &Workload, stepped: u64, path: &Path) -> Result<()>
     .with_context(|| format!("--save {}", path.display()))
 }
 
+/// The speed of the fastest particle (m/s).
+fn max_speed(w: &World) -> f64 {
+    w.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max)
+}
+
 /// How still a pack is: its fastest particle, its kinetic energy, and what each servo wall
 /// carries against its target.
 fn stillness(w: &World) -> String {
-    let vmax = w.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let vmax = max_speed(w);
     let mut s = format!(
         "saved: {} particles, fastest {vmax:.3e} m/s, kinetic energy {:.3e} (J/m; J for the \
          disc packs' sphere masses)",
@@ -690,10 +686,6 @@ mod tests {
 
     fn workload(name: &str, from: Option<&Path>) -> Result<World> {
         Ok(load(name, from)?.world)
-    }
-
-    fn max_speed(w: &World) -> f64 {
-        w.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max)
     }
 
     /// One copy is the base itself, bit for bit.
