@@ -10,6 +10,7 @@ use anyhow::{bail, Context, Result};
 use arcdem_core::boundary::{AxisControl, Wall};
 use arcdem_core::contact::law::{LawSpec, LinearSpringDashpot};
 use arcdem_core::shape::Polyarc;
+use arcdem_core::world::PhaseTimes;
 use arcdem_core::{Vec2, World, WorldParams};
 use serde::Serialize;
 use std::path::Path;
@@ -44,6 +45,9 @@ pub struct BenchResult {
     /// from run to run: a run with a steal share of a few per cent is not a fair sample.
     pub host_steal_fraction: Option<f64>,
     pub cpu_idle_fraction: Option<f64>,
+    /// The mean wall-clock time per timed step of each stage of the step (s), in the step's
+    /// order ([`PhaseTimes`]): where the time goes, and which stages gain from a thread.
+    pub phase_seconds_per_step: PhaseTimes,
 }
 
 /// The machine's CPU time so far, from the `cpu` line of /proc/stat (Linux), in clock
@@ -595,6 +599,7 @@ pub fn run(
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let builds0 = w.neighbours.builds;
+        w.set_phase_timing(true);
         let ticks0 = cpu_ticks();
         let t = Instant::now();
         for _ in 0..steps {
@@ -618,6 +623,7 @@ pub fn run(
             build_target: build_target(),
             host_steal_fraction: steal,
             cpu_idle_fraction: idle,
+            phase_seconds_per_step: w.phase_times().copied().unwrap_or_default().per_step(),
         };
         if let Some(path) = save {
             save_pack(workload, &wl, warmup + steps, path)?;

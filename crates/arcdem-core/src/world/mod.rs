@@ -6,8 +6,9 @@
 //!
 //! The rooms: [`particles`] (storage and its saved form), [`state`] (the saved world),
 //! `contacts` (pairs, springs, records, adjacency, wall contacts), `dispatch` (which
-//! narrow-phase routine for which shape pair), `checks` (non-finite, escape, runaway overlap)
-//! and `diagnostics` (energies, powers, time step, state hash).
+//! narrow-phase routine for which shape pair), `checks` (non-finite, escape, runaway overlap),
+//! `diagnostics` (energies, powers, time step, state hash) and `timing` (the stages' wall-clock
+//! times, when asked for).
 
 mod checks;
 mod contacts;
@@ -15,11 +16,13 @@ mod diagnostics;
 mod dispatch;
 pub mod particles;
 pub mod state;
+mod timing;
 
 pub use checks::{Contactee, SimError};
 pub use contacts::{ContactRecord, WallForce};
 pub use particles::{ParticleState, Particles};
 pub use state::{StateError, WallHistory, WorldState};
+pub use timing::PhaseTimes;
 
 use crate::boundary::Wall;
 use crate::broad_phase::VerletList;
@@ -172,6 +175,8 @@ pub struct World {
     /// Failed geometries of the last step, and the first of them.
     failures_now: u64,
     first_failure_now: Option<(usize, Contactee)>,
+    /// The stages' times, while timing is on ([`World::set_phase_timing`]).
+    phase_times: Option<PhaseTimes>,
 }
 
 impl World {
@@ -210,6 +215,7 @@ impl World {
             geometry_failures: 0,
             failures_now: 0,
             first_failure_now: None,
+            phase_times: None,
         }
     }
 
@@ -313,18 +319,29 @@ impl World {
 
     /// Advance one time step. The algorithm, in physical order.
     pub fn step(&mut self) -> Result<(), SimError> {
+        let mut laps = timing::Laps::start(self); // stage times, when asked for
         self.place_arcs(); // body frame → world frame
+        laps.lap(self, 0);
         self.update_neighbours(); // Verlet list, rebuilt when a particle moved > skin/2
+        laps.lap(self, 1);
         self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
+        laps.lap(self, 2);
         self.wall_contacts(); // narrow phase + contact law, per particle and wall
+        laps.lap(self, 3);
         self.geometry_failures += self.failures_now; // overlaps whose geometry failed
         self.move_walls(); // servo control and prescribed wall motion
                            // per particle, in one parallel pass: contacts + walls + gravity + external loads,
                            // then local damping and central differences, and the scan for the state checks
         let scan = self.sum_forces_and_integrate();
+        laps.lap(self, 4);
         self.time += self.params.dt;
         self.step_index += 1;
-        self.check_scanned(scan) // non-finite, escaped, failed geometries, runaway overlaps
+        let checked = self.check_scanned(scan); // non-finite, escaped, failed geometries, runaway overlaps
+        laps.lap(self, 5);
+        if let Some(t) = self.phase_times.as_mut() {
+            t.steps += 1;
+        }
+        checked
     }
 
     /// The world arcs of every particle, and the motion bounds brought up to date. A world
