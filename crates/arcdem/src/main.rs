@@ -431,7 +431,11 @@ fn real_main() -> Result<i32> {
                     .iter()
                     .zip(stages)
                     .map(|(name, t)| {
-                        format!("{name} {:.1} µs ({:.0} %)", 1e6 * t, 100.0 * t / step.max(1e-300))
+                        format!(
+                            "{name} {:.1} µs ({:.0} %)",
+                            1e6 * t,
+                            100.0 * t / step.max(1e-300)
+                        )
                     })
                     .collect();
                 println!("  per step: {}", parts.join(", "));

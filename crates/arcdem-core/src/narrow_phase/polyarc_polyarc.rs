@@ -337,10 +337,13 @@ fn certified_lens_with(
 
 /// A separation of two bodies that the centre line does not separate (0 when none is found):
 /// along the line through the centres of A's arc that supports it along `u` and B's arc that
-/// supports it along −u, the closest points' normal when those arcs hold them, refined once.
-/// Any axis gives a valid bound (the bodies are at least that far apart).
+/// supports it along −u, the closest points' normal when those arcs hold them, refined up to
+/// seven times (the first axis that separates them wins). Any axis gives a valid bound (the
+/// bodies are at least that far apart). Two tries left 770 of an oval world's candidate pairs
+/// per step without a bound, to be evaluated again at every step; eight leave 314
+/// (docs/performance.md, "Eighth round").
 fn separation_by_arcs(a: &[WorldArc], b: &[WorldArc], mut u: Vec2) -> f64 {
-    for _ in 0..2 {
+    for _ in 0..8 {
         let (Some(ia), Some(ib)) = (supporting_arc(a, u), supporting_arc(b, -u)) else {
             return 0.0;
         };

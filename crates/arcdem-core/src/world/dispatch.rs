@@ -42,8 +42,13 @@ impl World {
         let p = &self.particles;
         let d = p.pos[b] - p.pos[a];
         let rb = self.particles.bounding[a] + self.particles.bounding[b];
-        if d.norm2() >= rb * rb {
-            return (ContactRecord::default(), 0.0, 0.0, 0.0, None);
+        let d2 = d.norm2();
+        if d2 >= rb * rb {
+            // the bounding circles are apart, and the bodies (inside them) at least as far:
+            // the gap bound lets the pass skip the pair until the particles have moved that
+            // much (with 0 here, a tenth of an oval world's candidate pairs came back every
+            // step: docs/performance.md, "Eighth round")
+            return (ContactRecord::default(), 0.0, 0.0, d2.sqrt() - rb, None);
         }
         let mut gap = 0.0;
         let mut lens = None;
