@@ -5,7 +5,7 @@
 //! Every parallel pass writes to its own slot (a pair, a particle × wall) and every sum is
 //! taken per particle in a fixed order, so results do not depend on the thread count.
 
-use super::{World, MIN_CHUNK};
+use super::World;
 use crate::contact::law::ContactLaw;
 use crate::math::Vec2;
 use crate::narrow_phase::{certified_lens_x2, disc_disc, ContactGeometry, LensLane};
@@ -158,6 +158,11 @@ const PREFETCH_AHEAD: usize = 4;
 
 /// Pairs per work item of the pair pass (a plain loop each; never changes results).
 const PAIR_CHUNK: usize = 512;
+
+/// The smallest run of wall-list slots one thread takes. A polyarc–wall contact costs a few
+/// hundred ns, so 32 slots are ≈ 10 µs of work (with the particles' 256 a box of OVAL10K's
+/// ≈ 400 slots ran on one thread: docs/performance.md, "Eighth round").
+const WALL_CHUNK: usize = 32;
 // a pair's offset in its chunk fits the u16 of [`World::certified_lenses`]
 const _: () = assert!(PAIR_CHUNK <= 1 << 16);
 
@@ -630,7 +635,7 @@ impl World {
         wall_contacts
             .par_iter_mut()
             .zip(slots.par_iter())
-            .with_min_len(MIN_CHUNK)
+            .with_min_len(WALL_CHUNK)
             .for_each(|(wc, &slot)| {
                 let (i, w) = (slot as usize / nw, slot as usize % nw);
                 let (c, h) = this.wall_contact(i, w, this.wall_history[slot as usize]);
