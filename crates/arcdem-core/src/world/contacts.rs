@@ -310,7 +310,11 @@ impl World {
     }
 
     pub(super) fn update_neighbours(&mut self) {
-        if !self.neighbours.needs_rebuild(&self.particles.pos) {
+        let due = match self.rebuild_due.take() {
+            Some(due) => due,
+            None => self.neighbours.needs_rebuild(&self.particles.pos),
+        };
+        if !due {
             return;
         }
         let old_pairs = std::mem::take(&mut self.neighbours.pairs);

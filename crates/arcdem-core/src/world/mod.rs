@@ -177,6 +177,9 @@ pub struct World {
     first_failure_now: Option<(usize, Contactee)>,
     /// The stages' times, while timing is on ([`World::set_phase_timing`]).
     phase_times: Option<PhaseTimes>,
+    /// Whether the neighbour list is due for a rebuild, found by this step's `place_arcs`
+    /// (`None`: not checked there, as in a world of discs; `update_neighbours` checks).
+    rebuild_due: Option<bool>,
 }
 
 impl World {
@@ -216,6 +219,7 @@ impl World {
             failures_now: 0,
             first_failure_now: None,
             phase_times: None,
+            rebuild_due: None,
         }
     }
 
@@ -363,7 +367,13 @@ impl World {
             self.last_pose.push((p.pos[i], p.angle[i]));
         }
         let shapes = &self.shapes;
-        self.arcs
+        // the neighbour list's displacement check in the same pass (what
+        // `VerletList::needs_rebuild` finds, for `update_neighbours`)
+        let reference = self.neighbours.reference();
+        let limit = self.neighbours.rebuild_limit();
+        let checked = reference.len() == n;
+        let far = self
+            .arcs
             .par_chunks_mut(stride)
             .zip(
                 self.last_pose
@@ -372,7 +382,7 @@ impl World {
             )
             .with_min_len(MIN_CHUNK)
             .enumerate()
-            .for_each(|(i, (out, (last, moved)))| {
+            .map(|(i, (out, (last, moved)))| {
                 let (x, th) = (p.pos[i], p.angle[i]);
                 *moved += (x - last.0).norm() + p.bounding[i] * (th - last.1).abs();
                 *last = (x, th);
@@ -381,7 +391,10 @@ impl World {
                 for (slot, arc) in out.iter_mut().zip(WorldArc::placed(shape, p.pos[i], c, s)) {
                     *slot = arc;
                 }
-            });
+                checked && (x - reference[i]).norm2() > limit
+            })
+            .reduce(|| false, |a, b| a | b);
+        self.rebuild_due = Some(!checked || far);
     }
 
     pub(super) fn arcs_of(&self, i: usize) -> &[WorldArc] {
