@@ -189,39 +189,44 @@ fn a_particle_turned_between_steps_is_seen_by_the_pair_skip() {
 }
 
 /// A pair skipped because its bounding circles are apart (the gap bound is their gap) is
-/// evaluated again once a particle is moved from outside the step by more than that gap but
-/// under half the skin (no rebuild): two lying 4 × 2 mm ovals end to end, their bounding
-/// circles 0.1 mm apart, then one moved 0.2 mm toward the other overlaps it by 0.1 mm.
+/// evaluated again once a particle is moved from outside the step by 2 % more than that gap
+/// (under half the skin: no rebuild), so a bound even 2 % too large would miss the contact:
+/// a lying 4 × 2 mm oval and, end to end with it, another (oval–oval) or a 1 mm disc
+/// (oval–disc, whose pair the general pass handles), their bounding circles 0.1 mm apart, then
+/// the second moved 0.102 mm toward the first: the tips overlap by 2 µm.
 #[test]
 fn a_particle_moved_across_the_bounding_gap_is_seen_by_the_pair_skip() {
-    let run = |exhaustive: bool| {
-        let params = arcdem_core::WorldParams {
-            skin: 1e-3,
-            ..settling_params()
+    let disc = arcdem_core::shape::Polyarc::disc(1e-3).unwrap();
+    for (second, radius) in [(oval(2e-3), 2e-3), (disc, 1e-3)] {
+        let run = |exhaustive: bool| {
+            let params = arcdem_core::WorldParams {
+                skin: 1e-3,
+                ..settling_params()
+            };
+            let mut w = World::new(
+                vec![oval(2e-3), second.clone()],
+                LawSpec::default().build().unwrap(),
+                params,
+            );
+            w.set_exhaustive(exhaustive);
+            let half_major = 2e-3; // the 4 × 2 mm oval's bounding radius
+            let a = w.add_particle(0, Vec2::ZERO, 0.0, 7800.0);
+            let b = w.add_particle(1, Vec2::new(half_major + radius + 0.1e-3, 0.0), 0.0, 7800.0);
+            w.step().unwrap();
+            assert_eq!(w.active_contacts(), 0, "end to end, apart");
+            let builds = w.neighbours.builds;
+            w.particles.pos[b].x -= 0.102e-3;
+            w.step().unwrap();
+            assert_eq!(
+                w.neighbours.builds, builds,
+                "moved under half the skin: no rebuild"
+            );
+            (w.active_contacts(), w.particles.force[a])
         };
-        let mut w = World::new(
-            vec![oval(2e-3)],
-            LawSpec::default().build().unwrap(),
-            params,
-        );
-        w.set_exhaustive(exhaustive);
-        let half_major = 2e-3; // the 4 × 2 mm oval's bounding radius
-        let a = w.add_particle(0, Vec2::ZERO, 0.0, 7800.0);
-        let b = w.add_particle(0, Vec2::new(2.0 * half_major + 0.1e-3, 0.0), 0.0, 7800.0);
-        w.step().unwrap();
-        assert_eq!(w.active_contacts(), 0, "end to end, apart");
-        let builds = w.neighbours.builds;
-        w.particles.pos[b].x -= 0.2e-3;
-        w.step().unwrap();
-        assert_eq!(
-            w.neighbours.builds, builds,
-            "moved under half the skin: no rebuild"
-        );
-        (w.active_contacts(), w.particles.force[a])
-    };
-    let (fast, reference) = (run(false), run(true));
-    assert_eq!(reference.0, 1, "moved, the oval overlaps its neighbour");
-    assert_eq!(fast, reference);
+        let (fast, reference) = (run(false), run(true));
+        assert_eq!(reference.0, 1, "moved, the tips overlap");
+        assert_eq!(fast, reference);
+    }
 }
 
 /// A world of discs takes its own pair pass (no shape lookups, no motion bounds, no arcs); a

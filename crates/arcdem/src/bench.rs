@@ -10,7 +10,7 @@ use anyhow::{bail, Context, Result};
 use arcdem_core::boundary::{AxisControl, Wall};
 use arcdem_core::contact::law::{LawSpec, LinearSpringDashpot};
 use arcdem_core::shape::Polyarc;
-use arcdem_core::world::PhaseTimes;
+use arcdem_core::world::StageSeconds;
 use arcdem_core::{Vec2, World, WorldParams};
 use serde::Serialize;
 use std::path::Path;
@@ -46,8 +46,9 @@ pub struct BenchResult {
     pub host_steal_fraction: Option<f64>,
     pub cpu_idle_fraction: Option<f64>,
     /// The mean wall-clock time per timed step of each stage of the step (s), in the step's
-    /// order ([`PhaseTimes`]): where the time goes, and which stages gain from a thread.
-    pub phase_seconds_per_step: PhaseTimes,
+    /// order ([`arcdem_core::world::Stage`]): where the time goes, and which stages gain from a
+    /// thread.
+    pub phase_seconds_per_step: StageSeconds,
 }
 
 /// The machine's CPU time so far, from the `cpu` line of /proc/stat (Linux), in clock

@@ -425,20 +425,22 @@ fn real_main() -> Result<i32> {
                     "{}: {} particles, {} threads: {:.3e} particle-steps/s, {:.2} contacts per particle, {} rebuilds, state {}, built for {}{host}",
                     r.workload, r.particles, r.threads, r.particle_steps_per_second, r.contacts_per_particle, r.neighbour_rebuilds, r.state_hash, r.build_target
                 );
-                let stages = r.phase_seconds_per_step.totals();
-                let step: f64 = stages.iter().sum();
-                let parts: Vec<String> = arcdem_core::world::PhaseTimes::NAMES
+                // the stages on stderr: stdout keeps its one line
+                let stages = &r.phase_seconds_per_step;
+                let step = stages.sum().max(1e-300);
+                let parts: Vec<String> = arcdem_core::world::Stage::ALL
                     .iter()
-                    .zip(stages)
-                    .map(|(name, t)| {
+                    .map(|&stage| {
+                        let t = stages.get(stage);
                         format!(
-                            "{name} {:.1} µs ({:.0} %)",
+                            "{} {:.1} µs ({:.0} %)",
+                            stage.name(),
                             1e6 * t,
-                            100.0 * t / step.max(1e-300)
+                            100.0 * t / step
                         )
                     })
                     .collect();
-                println!("  per step: {}", parts.join(", "));
+                eprintln!("  per step: {}", parts.join(", "));
             }
             Ok(0)
         }

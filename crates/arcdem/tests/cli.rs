@@ -1379,8 +1379,33 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
             "build_target",
             "host_steal_fraction",
             "cpu_idle_fraction",
+            "phase_seconds_per_step",
         ],
         workload,
+    );
+    // the step's stages, in its order, each a time ≥ 0 that together are at most the run's
+    let stages = v["phase_seconds_per_step"].as_object().unwrap();
+    let names: Vec<&str> = arcdem_core::world::Stage::ALL
+        .iter()
+        .map(|s| s.name())
+        .collect();
+    assert_eq!(stages.len(), names.len(), "{workload}: {stages:?}");
+    // (serde_json's map sorts its keys: the order is read off the text)
+    let text = String::from_utf8_lossy(&out.stdout);
+    let at: Vec<usize> = names
+        .iter()
+        .map(|n| text.find(&format!("\"{n}\":")).unwrap())
+        .collect();
+    assert!(
+        at.windows(2).all(|w| w[0] < w[1]),
+        "{workload}: stages out of step order"
+    );
+    let per_step: f64 = stages.values().map(|t| t.as_f64().unwrap()).sum();
+    assert!(stages.values().all(|t| t.as_f64().unwrap() >= 0.0));
+    let wall = v["wall_time_s"].as_f64().unwrap() / v["steps"].as_f64().unwrap();
+    assert!(
+        per_step > 0.0 && per_step <= wall * (1.0 + 1e-9),
+        "{workload}: stages {per_step} s a step against {wall} s"
     );
     for key in ["host_steal_fraction", "cpu_idle_fraction"] {
         // null where /proc/stat cannot be read or the run was shorter than a clock tick

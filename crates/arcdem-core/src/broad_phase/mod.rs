@@ -43,18 +43,11 @@ impl VerletList {
         if self.reference.len() != pos.len() {
             return true;
         }
-        let lim = self.rebuild_limit();
+        let lim = 0.25 * self.skin * self.skin;
         pos.par_iter()
             .zip(&self.reference)
             .with_min_len(256)
             .any(|(p, r)| (*p - *r).norm2() > lim)
-    }
-
-    /// The squared displacement from the reference position beyond which the list is due
-    /// for a rebuild, (s/2)² (m²).
-    #[inline]
-    pub fn rebuild_limit(&self) -> f64 {
-        0.25 * self.skin * self.skin
     }
 
     /// Positions at the last build (empty before the first).

@@ -310,11 +310,7 @@ impl World {
     }
 
     pub(super) fn update_neighbours(&mut self) {
-        let due = match self.rebuild_due.take() {
-            Some(due) => due,
-            None => self.neighbours.needs_rebuild(&self.particles.pos),
-        };
-        if !due {
+        if !self.neighbours.needs_rebuild(&self.particles.pos) {
             return;
         }
         let old_pairs = std::mem::take(&mut self.neighbours.pairs);
@@ -408,8 +404,9 @@ impl World {
 
     /// The pair pass of a world of discs: disc–disc geometry straight from the centres and
     /// radii, the law, the records, in one loop per chunk. What [`World::pair_contact`] does
-    /// for two discs, by the same operations: the same bits. Disc pairs never carry a gap
-    /// bound (`disc_disc` gives none) nor a lens, and their geometry cannot fail.
+    /// for two discs, by the same operations: the same bits. This pass keeps no gap bounds
+    /// (in the general pass a disc pair may carry one, from its bounding circles) nor lenses,
+    /// and a disc pair's geometry cannot fail.
     fn disc_pairs<L: ContactLaw + ?Sized>(
         &self,
         law: &L,

@@ -46,7 +46,7 @@ impl World {
         if d2 >= rb * rb {
             // the bounding circles are apart, and the bodies (inside them) at least as far:
             // the gap bound lets the pass skip the pair until the particles have moved that
-            // much (with 0 here, a tenth of an oval world's candidate pairs came back every
+            // much (with 0 here, 3 000 of OVAL10K's 39 000 candidate pairs came back every
             // step: docs/performance.md, "Eighth round")
             return (ContactRecord::default(), 0.0, 0.0, d2.sqrt() - rb, None);
         }

@@ -22,7 +22,7 @@ pub use checks::{Contactee, SimError};
 pub use contacts::{ContactRecord, WallForce};
 pub use particles::{ParticleState, Particles};
 pub use state::{StateError, WallHistory, WorldState};
-pub use timing::PhaseTimes;
+pub use timing::{PhaseTimes, Stage, StageSeconds};
 
 use crate::boundary::Wall;
 use crate::broad_phase::VerletList;
@@ -177,9 +177,6 @@ pub struct World {
     first_failure_now: Option<(usize, Contactee)>,
     /// The stages' times, while timing is on ([`World::set_phase_timing`]).
     phase_times: Option<PhaseTimes>,
-    /// Whether the neighbour list is due for a rebuild, found by this step's `place_arcs`
-    /// (`None`: not checked there, as in a world of discs; `update_neighbours` checks).
-    rebuild_due: Option<bool>,
 }
 
 impl World {
@@ -219,7 +216,6 @@ impl World {
             failures_now: 0,
             first_failure_now: None,
             phase_times: None,
-            rebuild_due: None,
         }
     }
 
@@ -325,23 +321,23 @@ impl World {
     pub fn step(&mut self) -> Result<(), SimError> {
         let mut laps = timing::Laps::start(self); // stage times, when asked for
         self.place_arcs(); // body frame → world frame
-        laps.lap(self, 0);
+        laps.lap(self, Stage::PlaceArcs);
         self.update_neighbours(); // Verlet list, rebuilt when a particle moved > skin/2
-        laps.lap(self, 1);
+        laps.lap(self, Stage::Neighbours);
         self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
-        laps.lap(self, 2);
+        laps.lap(self, Stage::Pairs);
         self.wall_contacts(); // narrow phase + contact law, per particle and wall
-        laps.lap(self, 3);
+        laps.lap(self, Stage::Walls);
         self.geometry_failures += self.failures_now; // overlaps whose geometry failed
         self.move_walls(); // servo control and prescribed wall motion
                            // per particle, in one parallel pass: contacts + walls + gravity + external loads,
                            // then local damping and central differences, and the scan for the state checks
         let scan = self.sum_forces_and_integrate();
-        laps.lap(self, 4);
+        laps.lap(self, Stage::Integrate);
         self.time += self.params.dt;
         self.step_index += 1;
         let checked = self.check_scanned(scan); // non-finite, escaped, failed geometries, runaway overlaps
-        laps.lap(self, 5);
+        laps.lap(self, Stage::Checks);
         if let Some(t) = self.phase_times.as_mut() {
             t.steps += 1;
         }
@@ -349,8 +345,8 @@ impl World {
     }
 
     /// The world arcs of every particle, and the motion bounds brought up to date. A world
-    /// of discs needs neither: disc–disc and disc–wall contacts use the centres, and disc
-    /// pairs never carry a gap bound (the only reader of the motion bounds).
+    /// of discs needs neither: disc–disc and disc–wall contacts use the centres, and the disc
+    /// pair pass keeps no gap bounds (the only readers of the motion bounds).
     fn place_arcs(&mut self) {
         if self.all_discs {
             return;
@@ -367,13 +363,7 @@ impl World {
             self.last_pose.push((p.pos[i], p.angle[i]));
         }
         let shapes = &self.shapes;
-        // the neighbour list's displacement check in the same pass (what
-        // `VerletList::needs_rebuild` finds, for `update_neighbours`)
-        let reference = self.neighbours.reference();
-        let limit = self.neighbours.rebuild_limit();
-        let checked = reference.len() == n;
-        let far = self
-            .arcs
+        self.arcs
             .par_chunks_mut(stride)
             .zip(
                 self.last_pose
@@ -382,7 +372,7 @@ impl World {
             )
             .with_min_len(MIN_CHUNK)
             .enumerate()
-            .map(|(i, (out, (last, moved)))| {
+            .for_each(|(i, (out, (last, moved)))| {
                 let (x, th) = (p.pos[i], p.angle[i]);
                 *moved += (x - last.0).norm() + p.bounding[i] * (th - last.1).abs();
                 *last = (x, th);
@@ -391,10 +381,7 @@ impl World {
                 for (slot, arc) in out.iter_mut().zip(WorldArc::placed(shape, p.pos[i], c, s)) {
                     *slot = arc;
                 }
-                checked && (x - reference[i]).norm2() > limit
-            })
-            .reduce(|| false, |a, b| a | b);
-        self.rebuild_due = Some(!checked || far);
+            });
     }
 
     pub(super) fn arcs_of(&self, i: usize) -> &[WorldArc] {

@@ -3,78 +3,99 @@
 //! (docs/performance.md, "Eighth round"). Reading the clock changes nothing in the state.
 
 use super::World;
-use serde::Serialize;
+use serde::ser::{Serialize, SerializeMap, Serializer};
 use std::time::Instant;
 
-/// Seconds spent in each stage of [`World::step`], summed over `steps` steps, in the step's
-/// order. Wall-clock time of the calling thread: a parallel stage counts from its start to
-/// its last thread's end (its joins included), as the step waits for it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct PhaseTimes {
-    /// Body frame → world frame: the world arcs and the motion bounds (`place_arcs`).
-    pub place_arcs: f64,
+/// The stages of [`World::step`], in its order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Body frame → world frame: the world arcs and the motion bounds (`place_arcs`; ≈ 0 for
+    /// a world of discs).
+    PlaceArcs,
     /// The neighbour list's displacement check, and its rebuilds when due.
-    pub neighbours: f64,
+    Neighbours,
     /// The pair pass: narrow phase and contact law of every candidate pair.
-    pub pairs: f64,
+    Pairs,
     /// The particle–wall contacts and each wall's sums.
-    pub walls: f64,
+    Walls,
     /// Wall motion, then each particle's force sum and integration (and the state scan).
-    pub integrate: f64,
+    Integrate,
     /// The state checks on the scan (non-finite, escape, geometry failures, runaway overlap).
-    pub checks: f64,
-    /// Steps timed (not serialised: the JSON of a mean per step is the six stages).
-    #[serde(skip)]
+    Checks,
+}
+
+impl Stage {
+    /// Every stage, in step order.
+    pub const ALL: [Stage; 6] = [
+        Stage::PlaceArcs,
+        Stage::Neighbours,
+        Stage::Pairs,
+        Stage::Walls,
+        Stage::Integrate,
+        Stage::Checks,
+    ];
+
+    /// The stage's name (its JSON key).
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::PlaceArcs => "place_arcs",
+            Stage::Neighbours => "neighbours",
+            Stage::Pairs => "pairs",
+            Stage::Walls => "walls",
+            Stage::Integrate => "integrate",
+            Stage::Checks => "checks",
+        }
+    }
+}
+
+/// Seconds per stage, in step order ([`Stage::ALL`]); serialised as an object keyed by the
+/// stages' names, in that order.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageSeconds(pub [f64; 6]);
+
+impl StageSeconds {
+    /// The time of one stage (s).
+    pub fn get(&self, stage: Stage) -> f64 {
+        self.0[stage as usize]
+    }
+
+    /// The sum over the stages (s).
+    pub fn sum(&self) -> f64 {
+        self.0.iter().sum()
+    }
+}
+
+impl Serialize for StageSeconds {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut map = s.serialize_map(Some(6))?;
+        for stage in Stage::ALL {
+            map.serialize_entry(stage.name(), &self.get(stage))?;
+        }
+        map.end()
+    }
+}
+
+/// The time spent in each stage of [`World::step`], summed over `steps` steps. Wall-clock time
+/// of the calling thread: a parallel stage counts from its start to its last thread's end (its
+/// joins included), as the step waits for it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Each stage's total (s).
+    pub totals: StageSeconds,
+    /// Steps timed.
     pub steps: u64,
 }
 
 impl PhaseTimes {
-    /// The stages' names, in step order (their JSON keys).
-    pub const NAMES: [&'static str; 6] = [
-        "place_arcs",
-        "neighbours",
-        "pairs",
-        "walls",
-        "integrate",
-        "checks",
-    ];
-
-    /// The stages' totals in step order (s).
-    pub fn totals(&self) -> [f64; 6] {
-        [
-            self.place_arcs,
-            self.neighbours,
-            self.pairs,
-            self.walls,
-            self.integrate,
-            self.checks,
-        ]
-    }
-
-    /// The mean time of each stage per step (s; zeros before any step), `steps` kept.
-    pub fn per_step(&self) -> PhaseTimes {
-        let mut out = *self;
+    /// Each stage's mean time per step (s; zeros before any step).
+    pub fn per_step(&self) -> StageSeconds {
         let n = self.steps.max(1) as f64;
-        for (k, t) in self.totals().into_iter().enumerate() {
-            *out.slot(k) = t / n;
-        }
-        out
-    }
-
-    fn slot(&mut self, k: usize) -> &mut f64 {
-        match k {
-            0 => &mut self.place_arcs,
-            1 => &mut self.neighbours,
-            2 => &mut self.pairs,
-            3 => &mut self.walls,
-            4 => &mut self.integrate,
-            _ => &mut self.checks,
-        }
+        StageSeconds(self.totals.0.map(|t| t / n))
     }
 }
 
-/// The clock of one step: `lap(k)` adds the time since the previous lap to stage k. Off (no
-/// clock read) when the world's timing is off.
+/// The clock of one step: `lap(stage)` adds the time since the previous lap to that stage.
+/// Off (no clock read) when the world's timing is off.
 pub(super) struct Laps(Option<Instant>);
 
 impl Laps {
@@ -83,10 +104,10 @@ impl Laps {
     }
 
     #[inline]
-    pub(super) fn lap(&mut self, world: &mut World, stage: usize) {
+    pub(super) fn lap(&mut self, world: &mut World, stage: Stage) {
         if let (Some(t0), Some(times)) = (self.0, world.phase_times.as_mut()) {
             let t1 = Instant::now();
-            *times.slot(stage) += (t1 - t0).as_secs_f64();
+            times.totals.0[stage as usize] += (t1 - t0).as_secs_f64();
             self.0 = Some(t1);
         }
     }
@@ -102,5 +123,26 @@ impl World {
     /// The stages' times since timing was switched on; `None` when it is off.
     pub fn phase_times(&self) -> Option<&PhaseTimes> {
         self.phase_times.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The JSON keys are the stages' names in step order, and a mean is the total over the
+    /// steps.
+    #[test]
+    fn stage_seconds_serialise_in_step_order() {
+        let t = PhaseTimes {
+            totals: StageSeconds([6.0, 5.0, 4.0, 3.0, 2.0, 1.0]),
+            steps: 2,
+        };
+        let json = serde_json::to_string(&t.per_step()).unwrap();
+        assert_eq!(
+            json,
+            r#"{"place_arcs":3.0,"neighbours":2.5,"pairs":2.0,"walls":1.5,"integrate":1.0,"checks":0.5}"#
+        );
+        assert_eq!(t.per_step().sum(), 10.5);
     }
 }
