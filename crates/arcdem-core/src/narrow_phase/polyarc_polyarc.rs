@@ -338,10 +338,10 @@ fn certified_lens_with(
 /// A separation of two bodies that the centre line does not separate (0 when none is found):
 /// along the line through the centres of A's arc that supports it along `u` and B's arc that
 /// supports it along −u, the closest points' normal when those arcs hold them; up to eight
-/// axes, each from the last one's arcs (the first axis that separates them wins). Any axis gives a valid bound (the
-/// bodies are at least that far apart). Two tries left 770 of an oval world's candidate pairs
-/// per step without a bound, to be evaluated again at every step; eight leave 314
-/// (docs/performance.md, "Eighth round").
+/// axes, each from the last one's arcs (the first axis that separates them wins). Any axis
+/// gives a valid bound (the bodies are at least that far apart). Two tries left 770 of an oval
+/// world's candidate pairs per step without a bound, to be evaluated again at every step;
+/// eight leave 314 (docs/performance.md, "Eighth round").
 fn separation_by_arcs(a: &[WorldArc], b: &[WorldArc], mut u: Vec2) -> f64 {
     for _ in 0..8 {
         let (Some(ia), Some(ib)) = (supporting_arc(a, u), supporting_arc(b, -u)) else {

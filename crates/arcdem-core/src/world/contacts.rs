@@ -158,13 +158,14 @@ const PREFETCH_AHEAD: usize = 4;
 
 /// Pairs per work item of the pair pass (a plain loop each; never changes results).
 const PAIR_CHUNK: usize = 512;
-
-/// The smallest run of wall-list slots one thread takes. A polyarc–wall contact costs a few
-/// hundred ns, so 32 slots are ≈ 10 µs of work (with the particles' 256 a box of OVAL10K's
-/// ≈ 400 slots ran on one thread: docs/performance.md, "Eighth round").
-const WALL_CHUNK: usize = 32;
 // a pair's offset in its chunk fits the u16 of [`World::certified_lenses`]
 const _: () = assert!(PAIR_CHUNK <= 1 << 16);
+
+/// The smallest run of wall-list slots one thread takes (never changes results: the walls'
+/// sums are taken afterwards, in slot order). A polyarc–wall contact costs a few hundred ns,
+/// so 32 slots are ≈ 10 µs of work; with the particles' 256, a box of OVAL10K's few hundred
+/// slots ran on one thread (docs/performance.md, "Eighth round").
+const WALL_CHUNK: usize = 32;
 
 /// What the pair pass reports: the worst depth ratio and its pair slot, the failed
 /// geometries and the first failed slot (`usize::MAX` for none).
