@@ -190,7 +190,8 @@ fn a_particle_turned_between_steps_is_seen_by_the_pair_skip() {
 
 /// A pair skipped because its bounding circles are apart (the gap bound is their gap) is
 /// evaluated again once a particle is moved from outside the step by 2 % more than that gap
-/// (under half the skin: no rebuild), so a bound even 2 % too large would miss the contact:
+/// (under half the skin: no rebuild), so a bound more than 2 % too large would miss the
+/// contact (the test cannot see whether the skip was taken, only that it never hides one):
 /// a lying 4 × 2 mm oval and, end to end with it, another (oval–oval) or a 1 mm disc
 /// (oval–disc, whose pair the general pass handles), their bounding circles 0.1 mm apart, then
 /// the second moved 0.102 mm toward the first: the tips overlap by 2 µm.

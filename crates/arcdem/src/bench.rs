@@ -46,7 +46,7 @@ pub struct BenchResult {
     pub host_steal_fraction: Option<f64>,
     pub cpu_idle_fraction: Option<f64>,
     /// The mean wall-clock time per timed step of each stage of the step (s), in the step's
-    /// order ([`arcdem_core::world::Stage`]): where the time goes, and which stages gain from a
+    /// order ([`arcdem_core::world::StepStage`]): where the time goes, and which stages gain from a
     /// thread.
     pub phase_seconds_per_step: StageSeconds,
 }

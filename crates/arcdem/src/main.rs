@@ -428,7 +428,7 @@ fn real_main() -> Result<i32> {
                 // the stages on stderr: stdout keeps its one line
                 let stages = &r.phase_seconds_per_step;
                 let step = stages.sum().max(1e-300);
-                let parts: Vec<String> = arcdem_core::world::Stage::ALL
+                let parts: Vec<String> = arcdem_core::world::StepStage::ALL
                     .iter()
                     .map(|&stage| {
                         let t = stages.get(stage);

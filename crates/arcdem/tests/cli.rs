@@ -1385,16 +1385,18 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
     );
     // the step's stages, in its order, each a time ≥ 0 that together are at most the run's
     let stages = v["phase_seconds_per_step"].as_object().unwrap();
-    let names: Vec<&str> = arcdem_core::world::Stage::ALL
+    let names: Vec<&str> = arcdem_core::world::StepStage::ALL
         .iter()
         .map(|s| s.name())
         .collect();
     assert_eq!(stages.len(), names.len(), "{workload}: {stages:?}");
-    // (serde_json's map sorts its keys: the order is read off the text)
+    assert!(names.iter().all(|n| stages.contains_key(*n)), "{stages:?}");
+    // (serde_json's map sorts its keys: the order is read off the text, after the key)
     let text = String::from_utf8_lossy(&out.stdout);
+    let from = text.find("\"phase_seconds_per_step\":").unwrap();
     let at: Vec<usize> = names
         .iter()
-        .map(|n| text.find(&format!("\"{n}\":")).unwrap())
+        .map(|n| from + text[from..].find(&format!("\"{n}\":")).unwrap())
         .collect();
     assert!(
         at.windows(2).all(|w| w[0] < w[1]),
@@ -1420,6 +1422,33 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
     assert_eq!(v["threads"], 1);
     assert!(v["particle_steps_per_second"].as_f64().unwrap() > 0.0);
     v
+}
+
+/// Without `--json`, the summary is stdout's one line (scripts read it) and the stages'
+/// times go to stderr.
+#[test]
+fn bench_prints_one_line_and_the_stages_on_stderr() {
+    let out = arcdem()
+        .args([
+            "bench",
+            "--workload",
+            "disc1k",
+            "--steps",
+            "2",
+            "--warmup",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    assert!(stdout.contains("particle-steps/s"), "{stdout}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("per step: place_arcs") && stderr.contains("checks"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -22,7 +22,7 @@ pub use checks::{Contactee, SimError};
 pub use contacts::{ContactRecord, WallForce};
 pub use particles::{ParticleState, Particles};
 pub use state::{StateError, WallHistory, WorldState};
-pub use timing::{PhaseTimes, Stage, StageSeconds};
+pub use timing::{PhaseTimes, StageSeconds, StepStage};
 
 use crate::boundary::Wall;
 use crate::broad_phase::VerletList;
@@ -321,23 +321,23 @@ impl World {
     pub fn step(&mut self) -> Result<(), SimError> {
         let mut laps = timing::Laps::start(self); // stage times, when asked for
         self.place_arcs(); // body frame → world frame
-        laps.lap(self, Stage::PlaceArcs);
+        laps.lap(self, StepStage::PlaceArcs);
         self.update_neighbours(); // Verlet list, rebuilt when a particle moved > skin/2
-        laps.lap(self, Stage::Neighbours);
+        laps.lap(self, StepStage::Neighbours);
         self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
-        laps.lap(self, Stage::Pairs);
+        laps.lap(self, StepStage::Pairs);
         self.wall_contacts(); // narrow phase + contact law, per particle and wall
-        laps.lap(self, Stage::Walls);
+        laps.lap(self, StepStage::Walls);
         self.geometry_failures += self.failures_now; // overlaps whose geometry failed
         self.move_walls(); // servo control and prescribed wall motion
                            // per particle, in one parallel pass: contacts + walls + gravity + external loads,
                            // then local damping and central differences, and the scan for the state checks
         let scan = self.sum_forces_and_integrate();
-        laps.lap(self, Stage::Integrate);
+        laps.lap(self, StepStage::Integrate);
         self.time += self.params.dt;
         self.step_index += 1;
         let checked = self.check_scanned(scan); // non-finite, escaped, failed geometries, runaway overlaps
-        laps.lap(self, Stage::Checks);
+        laps.lap(self, StepStage::Checks);
         if let Some(t) = self.phase_times.as_mut() {
             t.steps += 1;
         }

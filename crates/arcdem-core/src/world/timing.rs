@@ -8,7 +8,7 @@ use std::time::Instant;
 
 /// The stages of [`World::step`], in its order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Stage {
+pub enum StepStage {
     /// Body frame → world frame: the world arcs and the motion bounds (`place_arcs`; ≈ 0 for
     /// a world of discs).
     PlaceArcs,
@@ -24,38 +24,38 @@ pub enum Stage {
     Checks,
 }
 
-impl Stage {
+impl StepStage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 6] = [
-        Stage::PlaceArcs,
-        Stage::Neighbours,
-        Stage::Pairs,
-        Stage::Walls,
-        Stage::Integrate,
-        Stage::Checks,
+    pub const ALL: [StepStage; 6] = [
+        StepStage::PlaceArcs,
+        StepStage::Neighbours,
+        StepStage::Pairs,
+        StepStage::Walls,
+        StepStage::Integrate,
+        StepStage::Checks,
     ];
 
     /// The stage's name (its JSON key).
     pub fn name(self) -> &'static str {
         match self {
-            Stage::PlaceArcs => "place_arcs",
-            Stage::Neighbours => "neighbours",
-            Stage::Pairs => "pairs",
-            Stage::Walls => "walls",
-            Stage::Integrate => "integrate",
-            Stage::Checks => "checks",
+            StepStage::PlaceArcs => "place_arcs",
+            StepStage::Neighbours => "neighbours",
+            StepStage::Pairs => "pairs",
+            StepStage::Walls => "walls",
+            StepStage::Integrate => "integrate",
+            StepStage::Checks => "checks",
         }
     }
 }
 
-/// Seconds per stage, in step order ([`Stage::ALL`]); serialised as an object keyed by the
+/// Seconds per stage, in step order ([`StepStage::ALL`]); serialised as an object keyed by the
 /// stages' names, in that order.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageSeconds(pub [f64; 6]);
 
 impl StageSeconds {
     /// The time of one stage (s).
-    pub fn get(&self, stage: Stage) -> f64 {
+    pub fn get(&self, stage: StepStage) -> f64 {
         self.0[stage as usize]
     }
 
@@ -68,7 +68,7 @@ impl StageSeconds {
 impl Serialize for StageSeconds {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let mut map = s.serialize_map(Some(6))?;
-        for stage in Stage::ALL {
+        for stage in StepStage::ALL {
             map.serialize_entry(stage.name(), &self.get(stage))?;
         }
         map.end()
@@ -104,7 +104,7 @@ impl Laps {
     }
 
     #[inline]
-    pub(super) fn lap(&mut self, world: &mut World, stage: Stage) {
+    pub(super) fn lap(&mut self, world: &mut World, stage: StepStage) {
         if let (Some(t0), Some(times)) = (self.0, world.phase_times.as_mut()) {
             let t1 = Instant::now();
             times.totals.0[stage as usize] += (t1 - t0).as_secs_f64();
