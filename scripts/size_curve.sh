@@ -10,27 +10,13 @@
 #   FAMILIES=oval10k scripts/size_curve.sh   the ovals only (FAMILIES="disc10k oval10k")
 # The first line of results.jsonl names the commit the binary was built from.
 set -eu
-cd "$(dirname "$0")/.."
-reps=${REPS:-3}
-out=${OUT:-target/size}; mkdir -p "$out"; : > "$out/results.jsonl"
-cargo build --release -q -p arcdem
-bin=target/release/arcdem
-echo "{\"commit\": \"$(git describe --always --dirty 2>/dev/null || echo unknown)\", \"date\": \"$(date -u +%FT%TZ)\"}" >> "$out/results.jsonl"
-# workload steps warm-up (about 10 s each on one core of the 2026 host)
-declare -A steps=([disc10k]=10000 [disc1k]=100000 [disc100k]=800 [disc1m]=80
-                  [oval10k]=2000 [oval1k]=20000 [oval100k]=160 [oval1m]=16)
-declare -A warm=([disc10k]=2000 [disc1k]=2000 [disc100k]=200 [disc1m]=10
-                 [oval10k]=300 [oval1k]=300 [oval100k]=20 [oval1m]=3)
-rate() { # workload -> M particle-steps/s
-  "$bin" bench --workload "$1" --threads 1 --steps "${steps[$1]}" --warmup "${warm[$1]}" --json |
-    tee -a "$out/results.jsonl" |
-    python3 -c 'import json,sys; print("%.4f" % (json.load(sys.stdin)["particle_steps_per_second"] / 1e6))'
-}
+default_out=target/size
+source "$(dirname "$0")/triplets.sh"
 table=$(mktemp); trap 'rm -f "$table"' EXIT
 for base in ${FAMILIES:-disc10k oval10k}; do
   for wl in "${base/10k/1k}" "${base/10k/100k}" "${base/10k/1m}"; do
     for r in $(seq "$reps"); do
-      a=$(rate "$base"); s=$(rate "$wl"); b=$(rate "$base")
+      a=$(rate "$base" 1); s=$(rate "$wl" 1); b=$(rate "$base" 1)
       q=$(python3 -c "print('%.3f' % ($s / (($a + $b) / 2)))")
       echo "$wl: $s M/s between $base $a and $b: $q" >&2
       echo "$base $wl $s $a $b $q" >> "$table"

@@ -8,19 +8,8 @@
 #   scripts/thread_scaling.sh                       disc10k and oval10k, REPS=3
 #   WORKLOADS=oval10k REPS=5 scripts/thread_scaling.sh
 set -eu
-cd "$(dirname "$0")/.."
-reps=${REPS:-3}
-out=${OUT:-target/threads}; mkdir -p "$out"; : > "$out/results.jsonl"
-cargo build --release -q -p arcdem
-bin=target/release/arcdem
-echo "{\"commit\": \"$(git describe --always --dirty 2>/dev/null || echo unknown)\", \"date\": \"$(date -u +%FT%TZ)\"}" >> "$out/results.jsonl"
-declare -A steps=([disc10k]=10000 [oval10k]=2000 [disc1k]=100000 [oval1k]=20000)
-declare -A warm=([disc10k]=2000 [oval10k]=300 [disc1k]=2000 [oval1k]=300)
-rate() { # workload threads -> M particle-steps/s
-  "$bin" bench --workload "$1" --threads "$2" --steps "${steps[$1]}" --warmup "${warm[$1]}" --json |
-    tee -a "$out/results.jsonl" |
-    python3 -c 'import json,sys; print("%.4f" % (json.load(sys.stdin)["particle_steps_per_second"] / 1e6))'
-}
+default_out=target/threads
+source "$(dirname "$0")/triplets.sh"
 table=$(mktemp); trap 'rm -f "$table"' EXIT
 for wl in ${WORKLOADS:-disc10k oval10k}; do
   for r in $(seq "$reps"); do

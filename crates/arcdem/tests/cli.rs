@@ -1557,29 +1557,25 @@ fn bench_saves_a_pack_that_from_reads() {
     let text = std::fs::read_to_string(&disc).unwrap();
     assert!(text.starts_with("# DISC1K") && text.lines().next().unwrap().contains("box"));
     assert_eq!(text.lines().count(), 1001);
-    let out = arcdem()
-        .args(["bench", "--workload", "disc1k", "--steps", "0"])
-        .output()
-        .unwrap();
-    assert!(refused(&out, "no timed step").contains("--steps 0"));
-    let out = arcdem()
-        .args(["bench", "--workload", "disc10k", "--steps", "1", "--from"])
-        .arg(&oval)
-        .output()
-        .unwrap();
-    assert!(refused(&out, "--from with discs").contains("--from applies to"));
-    let out = arcdem()
-        .args(["bench", "--workload", "oval1k", "--steps", "1", "--from"])
-        .arg(&oval)
-        .output()
-        .unwrap();
-    assert!(refused(&out, "--from with the shipped oval1k").contains("oval1k-cut --from"));
-    let out = arcdem()
-        .args(["bench", "--workload", "disc1k", "--steps", "1", "--save"])
-        .arg(dir.join("disc1k.txt.gz"))
-        .output()
-        .unwrap();
-    assert!(refused(&out, "a gzipped disc pack").contains("written as text"));
+    // `arcdem bench --workload W --steps S [FLAG PATH]`, refused: its message
+    let refusal = |workload: &str, steps: &str, file: Option<(&str, &Path)>, what: &str| {
+        let mut cmd = arcdem();
+        cmd.args(["bench", "--workload", workload, "--steps", steps]);
+        if let Some((flag, path)) = file {
+            cmd.arg(flag).arg(path);
+        }
+        refused(&cmd.output().unwrap(), what)
+    };
+    assert!(refusal("disc1k", "0", None, "no timed step").contains("--steps 0"));
+    let from = Some(("--from", oval.as_path()));
+    assert!(refusal("disc10k", "1", from, "--from with discs").contains("--from applies to"));
+    assert!(
+        refusal("oval1k", "1", from, "--from with the shipped oval1k")
+            .contains("oval1k-cut --from")
+    );
+    let gz = dir.join("disc1k.txt.gz");
+    let save = Some(("--save", gz.as_path()));
+    assert!(refusal("disc1k", "1", save, "a gzipped disc pack").contains("written as text"));
 }
 
 /// `--dry-run` checks what a run would check and writes nothing: the paper preset's specimen
