@@ -504,11 +504,7 @@ pub fn lowest_tenth(base: &World, law: &LawSpec) -> Result<World> {
         .iter_mut()
         .find(|w| along(Vec2::new(0.0, -1.0))(w)))
     .context("the lowest tenth needs a top wall (normal (0, −1))")?;
-    let largest = base
-        .shapes
-        .iter()
-        .map(|s| s.bounding_radius())
-        .fold(0.0, f64::max);
+    let largest = base.largest_bounding_radius();
     let height_ratio = (top - floor) / (lid.point.y - floor);
     match lid.normal_control {
         AxisControl::Servo {
@@ -816,11 +812,7 @@ mod tests {
                         .fold(f64::MIN, f64::max)
                 })
                 .fold(f64::MIN, f64::max);
-            let size = layer
-                .shapes
-                .iter()
-                .map(|s| s.bounding_radius())
-                .fold(0.0, f64::max);
+            let size = layer.largest_bounding_radius();
             let floor_y = wall(&base, 1.0).point.y;
             if let Some(old) = target(&old_lid) {
                 assert!(

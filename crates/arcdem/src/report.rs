@@ -1002,11 +1002,7 @@ pub fn localisation_pictures(
             width: 1.5,
         })
         .collect();
-    let reach = world
-        .shapes
-        .iter()
-        .map(|s| s.bounding_radius())
-        .fold(0.0, f64::max);
+    let reach = world.largest_bounding_radius();
     let [x0, y0, x1, y1] = bounds(&p.pos);
     let view = [x0 - reach, y0 - reach, x1 + reach, y1 + reach];
     // named by the requested strain (the title says where it was drawn)

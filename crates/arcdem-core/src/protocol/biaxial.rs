@@ -407,11 +407,7 @@ impl Biaxial {
             .iter()
             .map(|s| s.min_half_width())
             .fold(f64::INFINITY, f64::min);
-        let largest = world
-            .shapes
-            .iter()
-            .map(|s| s.bounding_radius())
-            .fold(0.0, f64::max);
+        let largest = world.largest_bounding_radius();
         let mp = MembraneParams {
             pressure: self.params.pressure,
             probe_radius: f.probe_ratio * smallest,
@@ -592,12 +588,7 @@ impl Biaxial {
         attach: impl Fn(&[crate::Vec2], &[crate::Vec2]) -> Result<Mask, MaskError>,
     ) -> Result<Result<Mask, MaskError>, SimError> {
         let (outline, bounds) = self.outline(world);
-        let grain = 2.0
-            * world
-                .shapes
-                .iter()
-                .map(|s| s.bounding_radius())
-                .fold(0.0, f64::max);
+        let grain = 2.0 * world.largest_bounding_radius();
         let mut per_side = self.params.masks.vertices_per_side.max(1);
         loop {
             let poly = self

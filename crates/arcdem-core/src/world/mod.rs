@@ -219,6 +219,14 @@ impl World {
         }
     }
 
+    /// The largest bounding radius over the world's shapes (m; 0 without shapes).
+    pub fn largest_bounding_radius(&self) -> f64 {
+        self.shapes
+            .iter()
+            .map(|s| s.bounding_radius())
+            .fold(0.0, f64::max)
+    }
+
     /// The contact law.
     pub fn law(&self) -> &dyn ContactLaw {
         self.law.as_ref()
