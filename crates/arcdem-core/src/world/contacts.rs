@@ -219,26 +219,20 @@ impl PairForce {
 impl World {
     /// Ask the cache for particle `i`'s world arcs (a hint: no effect on any result). The
     /// arcs of the pairs' second particles are where the pair pass waits on memory (the
-    /// arcs of OVAL10K's 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2).
+    /// arcs of OVAL10K's 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2). Called for every
+    /// pair: the addresses are computed without bounds checks (a prefetch of any address is
+    /// harmless, and `wrapping_add` computes one without touching memory).
     #[inline]
     fn prefetch_arcs(&self, i: usize) {
         #[cfg(target_arch = "x86_64")]
         {
-            // a world of discs places no arcs (and never comes here: `disc_pairs`), so
-            // `get` finds none
-            let start = i * self.arc_stride;
-            if let Some(arcs) = self.arcs.get(start..start + self.arc_stride) {
-                let bytes = std::mem::size_of_val(arcs);
-                if bytes == 0 {
-                    return;
-                }
-                let base = arcs.as_ptr() as *const i8;
-                // every 64-byte line the block touches: the block need not start on a line,
-                // so its last byte may sit on a line of its own
-                for off in (0..bytes).step_by(64).chain(std::iter::once(bytes - 1)) {
-                    // SAFETY: `off < bytes`, so the address is inside `arcs`
-                    prefetch_line(unsafe { base.add(off) });
-                }
+            // a world of discs places no arcs (and never comes here: `disc_pairs`)
+            let bytes = self.arc_stride * std::mem::size_of::<crate::narrow_phase::WorldArc>();
+            let base = self.arcs.as_ptr().wrapping_add(i * self.arc_stride) as *const i8;
+            // every 64-byte line the block touches: the block need not start on a line
+            let skew = base as usize & 63;
+            for off in (0..skew + bytes).step_by(64) {
+                prefetch_line(base.wrapping_add(off).wrapping_sub(skew));
             }
         }
         let _ = i;
@@ -248,23 +242,20 @@ impl World {
     /// result): its motion bound, position, velocity, spin, mass, bounding radius and
     /// half-width, one line of each array. The second particles of the pairs sit a few hundred
     /// ids ahead of the first, in arrays that the streams of records and arcs push out of the
-    /// core's caches between two uses.
+    /// core's caches between two uses. No bounds checks, as in `prefetch_arcs`.
     #[inline]
     fn prefetch_particle(&self, i: usize) {
         #[cfg(target_arch = "x86_64")]
         {
             let p = &self.particles;
-            if i >= p.len() || i >= self.motion.len() {
-                return;
-            }
             let lines = [
-                self.motion[i..].as_ptr() as *const i8,
-                p.pos[i..].as_ptr() as *const i8,
-                p.vel[i..].as_ptr() as *const i8,
-                p.omega[i..].as_ptr() as *const i8,
-                p.mass[i..].as_ptr() as *const i8,
-                p.bounding[i..].as_ptr() as *const i8,
-                p.half_width[i..].as_ptr() as *const i8,
+                self.motion.as_ptr().wrapping_add(i) as *const i8,
+                p.pos.as_ptr().wrapping_add(i) as *const i8,
+                p.vel.as_ptr().wrapping_add(i) as *const i8,
+                p.omega.as_ptr().wrapping_add(i) as *const i8,
+                p.mass.as_ptr().wrapping_add(i) as *const i8,
+                p.bounding.as_ptr().wrapping_add(i) as *const i8,
+                p.half_width.as_ptr().wrapping_add(i) as *const i8,
             ];
             lines.into_iter().for_each(prefetch_line);
         }
