@@ -36,6 +36,10 @@ pub struct BenchResult {
     /// [`World::state_hash`] after the last step, as 16 hex digits: equal for two builds or
     /// thread counts that computed the same bits (an optimisation must not change it).
     pub state_hash: String,
+    /// [`World::state_hash`] of the workload as loaded, before the warm-up: which pack ran
+    /// (the names of the generated packs have changed meaning before, e.g. oval1k at
+    /// 976cba7), so that results from different builds or dates can be told apart or matched.
+    pub initial_state_hash: String,
     /// The instruction set the binary was built for: `x86-64-v3` (AVX2 and FMA, the project's
     /// `.cargo/config.toml`) or `baseline` (any CPU of its architecture).
     pub build_target: &'static str,
@@ -592,6 +596,7 @@ pub fn run(
     pool.install(|| {
         let mut wl = load(workload, from)?;
         let w = &mut wl.world;
+        let initial_state_hash = format!("{:016x}", w.state_hash());
         for _ in 0..warmup {
             w.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
@@ -617,6 +622,7 @@ pub fn run(
             neighbour_rebuilds: w.neighbours.builds - builds0,
             peak_memory_bytes_per_particle: peak_rss().map(|b| b / n as f64),
             state_hash: format!("{:016x}", w.state_hash()),
+            initial_state_hash,
             build_target: build_target(),
             host_steal_fraction: steal,
             cpu_idle_fraction: idle,

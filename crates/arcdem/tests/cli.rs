@@ -1376,6 +1376,7 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
             "neighbour_rebuilds",
             "peak_memory_bytes_per_particle",
             "state_hash",
+            "initial_state_hash",
             "build_target",
             "host_steal_fraction",
             "cpu_idle_fraction",
@@ -1483,6 +1484,11 @@ fn bench_prints_json() {
     let two: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(two["threads"], 2);
     assert_eq!(two["state_hash"].as_str(), Some(hash), "1 and 2 threads");
+    // the pack as loaded is named by its own hash: the same for both runs, not the final one
+    let initial = o["initial_state_hash"].as_str().unwrap();
+    assert_eq!(initial.len(), 16, "{initial}");
+    assert_eq!(two["initial_state_hash"].as_str(), Some(initial));
+    assert_ne!(initial, hash, "six steps moved the pack");
 }
 
 /// `bench --save` writes a pack that `--from` runs again: the shipped OVAL1K stepped and
