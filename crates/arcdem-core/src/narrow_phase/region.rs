@@ -68,13 +68,14 @@ impl WorldArc {
             .iter()
             .zip(shape.end_normals())
             .zip(shape.arc_bounds())
-            .map(move |((a, &(s, e)), &(bc, br))| WorldArc {
+            .zip(shape.arc_constants())
+            .map(move |(((a, &(s, e)), &(bc, br)), &(ir, span))| WorldArc {
                 c: pos + a.centre.rotate_cs(cos, sin),
                 r: a.radius,
-                ir: 1.0 / a.radius,
+                ir,
                 s: s.rotate_cs(cos, sin),
                 e: e.rotate_cs(cos, sin),
-                span: a.span(),
+                span,
                 bc: pos + bc.rotate_cs(cos, sin),
                 br,
             })

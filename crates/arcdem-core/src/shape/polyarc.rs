@@ -65,6 +65,8 @@ pub struct Polyarc {
     end_normals: Vec<(Vec2, Vec2)>,
     /// A circle containing each arc (body frame centre, radius): see [`Polyarc::arc_bounds`].
     arc_bounds: Vec<(Vec2, f64)>,
+    /// Each arc's 1 / radius and span: see [`Polyarc::arc_constants`].
+    arc_constants: Vec<(f64, f64)>,
 }
 
 /// Relative tolerance of the closure and tangency checks.
@@ -167,6 +169,7 @@ impl Polyarc {
                 (c, r + 1e-9 * a.radius)
             })
             .collect();
+        let arc_constants = arcs.iter().map(|a| (1.0 / a.radius, a.span())).collect();
         Ok(Polyarc {
             arcs,
             area,
@@ -175,6 +178,7 @@ impl Polyarc {
             original_centroid: centroid,
             end_normals,
             arc_bounds,
+            arc_constants,
         })
     }
 
@@ -218,6 +222,11 @@ impl Polyarc {
     /// round-off. Placed with the particle, it rejects arc pairs that cannot cross.
     pub fn arc_bounds(&self) -> &[(Vec2, f64)] {
         &self.arc_bounds
+    }
+    /// For each arc, 1 / radius and the span (rad), computed once here as the world arcs
+    /// would compute them at every placement (the same operations: the same bits).
+    pub fn arc_constants(&self) -> &[(f64, f64)] {
+        &self.arc_constants
     }
     /// True for the one-arc full circle.
     pub fn is_disc(&self) -> bool {

@@ -88,11 +88,21 @@ pub enum SimError {
     },
 }
 
-/// The first non-finite particle and the first particle beyond a wall (lowest ids), or none.
-#[derive(Clone, Copy, Debug, Default)]
+/// The first non-finite particle and the first particle beyond a wall (lowest ids), or none
+/// (`usize::MAX`, so that merging two scans is two minima: the scan is folded once per particle).
+#[derive(Clone, Copy, Debug)]
 pub(super) struct StateScan {
-    pub(super) non_finite: Option<usize>,
-    pub(super) escaped: Option<usize>,
+    non_finite: usize,
+    escaped: usize,
+}
+
+impl Default for StateScan {
+    fn default() -> Self {
+        StateScan {
+            non_finite: usize::MAX,
+            escaped: usize::MAX,
+        }
+    }
 }
 
 impl StateScan {
@@ -107,24 +117,30 @@ impl StateScan {
         walls: &[Wall],
     ) -> Self {
         let finite = pos.is_finite() && vel.is_finite() && omega.is_finite() && angle.is_finite();
+        let escaped = walls.iter().any(|w| w.distance(pos) < 0.0);
         StateScan {
-            non_finite: (!finite).then_some(i),
-            escaped: walls.iter().any(|w| w.distance(pos) < 0.0).then_some(i),
+            non_finite: if finite { usize::MAX } else { i },
+            escaped: if escaped { i } else { usize::MAX },
         }
     }
 
     /// The first of each over two scans (independent of the order of merging).
     #[inline]
     pub(super) fn merge(a: Self, b: Self) -> Self {
-        let first = |x: Option<usize>, y: Option<usize>| match (x, y) {
-            (Some(x), Some(y)) => Some(x.min(y)),
-            (x, None) => x,
-            (None, y) => y,
-        };
         StateScan {
-            non_finite: first(a.non_finite, b.non_finite),
-            escaped: first(a.escaped, b.escaped),
+            non_finite: a.non_finite.min(b.non_finite),
+            escaped: a.escaped.min(b.escaped),
         }
+    }
+
+    /// The first non-finite particle, if any.
+    pub(super) fn non_finite(&self) -> Option<usize> {
+        (self.non_finite != usize::MAX).then_some(self.non_finite)
+    }
+
+    /// The first particle beyond a wall, if any.
+    pub(super) fn escaped(&self) -> Option<usize> {
+        (self.escaped != usize::MAX).then_some(self.escaped)
     }
 }
 
@@ -151,7 +167,7 @@ impl World {
     pub(super) fn check_scanned(&self, scan: StateScan) -> Result<(), SimError> {
         let p = &self.particles;
         let step = self.step_index;
-        if let Some(i) = scan.non_finite {
+        if let Some(i) = scan.non_finite() {
             let what = if !p.force[i].is_finite() {
                 "force"
             } else if !p.vel[i].is_finite() {
@@ -166,7 +182,7 @@ impl World {
             });
         }
         let walls = &self.walls;
-        if let Some(i) = scan.escaped {
+        if let Some(i) = scan.escaped() {
             let w = walls
                 .iter()
                 .position(|w| w.distance(p.pos[i]) < 0.0)
@@ -205,6 +221,34 @@ mod tests {
     use crate::contact::law::LawSpec;
     use crate::shape::Polyarc;
     use crate::{Vec2, WorldParams};
+
+    #[test]
+    fn the_scan_names_the_lowest_ids_in_any_merge_order() {
+        let wall = crate::boundary::Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.0);
+        let walls = [wall];
+        let ok = Vec2::new(0.0, 1.0);
+        let scan = |i: usize, pos: Vec2, vel: Vec2| StateScan::of(i, pos, vel, 0.0, 0.0, &walls);
+        let parts = [
+            scan(7, Vec2::new(0.0, -1.0), ok),          // beyond the wall
+            scan(3, ok, Vec2::new(f64::NAN, 0.0)),      // non-finite
+            scan(5, Vec2::new(0.0, -2.0), ok),          // beyond the wall
+            scan(9, ok, Vec2::new(0.0, f64::INFINITY)), // non-finite
+            scan(1, ok, ok),                            // healthy
+        ];
+        let none = StateScan::default();
+        assert_eq!((none.non_finite(), none.escaped()), (None, None));
+        assert_eq!(parts[4].non_finite(), None);
+        assert_eq!(parts[4].escaped(), None);
+        let forward = parts.iter().fold(none, |a, &b| StateScan::merge(a, b));
+        let backward = parts
+            .iter()
+            .rev()
+            .fold(none, |a, &b| StateScan::merge(b, a));
+        for s in [forward, backward] {
+            assert_eq!(s.non_finite(), Some(3));
+            assert_eq!(s.escaped(), Some(5));
+        }
+    }
 
     #[test]
     fn too_many_failed_geometries_stop_the_run_naming_the_pair_and_step() {
