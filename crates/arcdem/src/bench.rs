@@ -38,7 +38,8 @@ pub struct BenchResult {
     pub state_hash: String,
     /// [`World::state_hash`] of the workload as loaded, before the warm-up: which pack ran
     /// (the names of the generated packs have changed meaning before, e.g. oval1k at
-    /// 976cba7), so that results from different builds or dates can be told apart or matched.
+    /// 976cba7). Different hashes: different packs. The law, time step and other parameters
+    /// are not all in the hash, so equal hashes say the same pack, not the same run.
     pub initial_state_hash: String,
     /// The instruction set the binary was built for: `x86-64-v3` (AVX2 and FMA, the project's
     /// `.cargo/config.toml`) or `baseline` (any CPU of its architecture).

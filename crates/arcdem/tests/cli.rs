@@ -1484,11 +1484,24 @@ fn bench_prints_json() {
     let two: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(two["threads"], 2);
     assert_eq!(two["state_hash"].as_str(), Some(hash), "1 and 2 threads");
-    // the pack as loaded is named by its own hash: the same for both runs, not the final one
+    // the pack as loaded is named by its own hash, pinned (the shipped OVAL10K), taken before
+    // the warm-up: the same for both runs and for a run without warm-up, not the final one
     let initial = o["initial_state_hash"].as_str().unwrap();
-    assert_eq!(initial.len(), 16, "{initial}");
+    assert_eq!(initial, "3c37b1735358f1d8", "the shipped OVAL10K as loaded");
     assert_eq!(two["initial_state_hash"].as_str(), Some(initial));
     assert_ne!(initial, hash, "six steps moved the pack");
+    let out = arcdem()
+        .args(["bench", "--workload", "oval10k", "--json"])
+        .args(["--steps", "1", "--warmup", "0"])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let cold: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        cold["initial_state_hash"].as_str(),
+        Some(initial),
+        "no warm-up"
+    );
 }
 
 /// `bench --save` writes a pack that `--from` runs again: the shipped OVAL1K stepped and

@@ -223,8 +223,9 @@ impl Polyarc {
     pub fn arc_bounds(&self) -> &[(Vec2, f64)] {
         &self.arc_bounds
     }
-    /// For each arc, 1 / radius and the span (rad), computed once here as the world arcs
-    /// would compute them at every placement (the same operations: the same bits).
+    /// For each arc, 1 / radius and the span (rad), computed once with the shape: the values
+    /// [`crate::narrow_phase::WorldArc::placed`] copies into every world arc (it computed
+    /// them, by the same operations, at every placement before 385bda1).
     pub fn arc_constants(&self) -> &[(f64, f64)] {
         &self.arc_constants
     }

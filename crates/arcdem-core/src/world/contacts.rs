@@ -218,8 +218,10 @@ impl PairForce {
 
 impl World {
     /// Ask the cache for particle `i`'s world arcs (a hint: no effect on any result). The
-    /// arcs of the pairs' second particles are where the pair pass waits on memory (the
-    /// arcs of OVAL10K's 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2). Called for every
+    /// arcs of the pairs' second particles are read out of order (the arcs of OVAL10K's
+    /// 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2); how much the hint still gains is
+    /// not measured since the step was found to be bound by its instructions
+    /// (docs/performance.md, "Ninth round"). Called for every
     /// pair: the addresses are computed without bounds checks (a prefetch of any address is
     /// harmless, and `wrapping_add` computes one without touching memory).
     #[inline]
