@@ -21,14 +21,16 @@ use super::ContactGeometry;
 use crate::math::{segment_series_of, Vec2};
 use std::f64::consts::PI;
 
-/// One contact: the two bodies' world arcs and the arc pair (i of A, j of B) of its lens at
-/// the last step.
+/// One contact: the two bodies' world arcs, the arc pair (i of A, j of B) of its lens at
+/// the last step, and the largest arc radius of the two bodies (`largest_radius(a, b)`, which
+/// the caller has per shape: [`crate::shape::Polyarc::largest_arc_radius`]).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LensLane<'a> {
     pub a: &'a [WorldArc],
     pub b: &'a [WorldArc],
     pub i: usize,
     pub j: usize,
+    pub scale: f64,
 }
 
 /// One arc of each lane, as lanes.
@@ -204,10 +206,8 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
     let enter_m = ua_m.perp().dot(ub_m).lt(z);
 
     // certified_lens: the chord, the disc D on it, every other arc missing D
-    let scale = F2::new(
-        largest_radius(l[0].a, l[0].b),
-        largest_radius(l[1].a, l[1].b),
-    );
+    debug_assert!(l.iter().all(|l| l.scale == largest_radius(l.a, l.b)));
+    let scale = F2::new(l[0].scale, l[1].scale);
     let chord = (p_m - p_p).norm();
     ok &= chord.ge(F2::splat(1e-4) * scale);
     let m = (p_p + p_m).scale(F2::splat(0.5));
@@ -365,6 +365,7 @@ mod tests {
                     b: &x.1,
                     i: x.5 .0,
                     j: x.5 .1,
+                    scale: largest_radius(&x.0, &x.1),
                 }
             }
             let got = certified_lens_x2([lane(p), lane(q)]);

@@ -67,6 +67,8 @@ pub struct Polyarc {
     arc_bounds: Vec<(Vec2, f64)>,
     /// Each arc's 1 / radius and span: see [`Polyarc::arc_constants`].
     arc_constants: Vec<(f64, f64)>,
+    /// The largest arc radius: see [`Polyarc::largest_arc_radius`].
+    largest_arc_radius: f64,
 }
 
 /// Relative tolerance of the closure and tangency checks.
@@ -170,6 +172,14 @@ impl Polyarc {
             })
             .collect();
         let arc_constants = arcs.iter().map(|a| (1.0 / a.radius, a.span())).collect();
+        let mut largest_arc_radius = 0.0;
+        for a in &arcs {
+            largest_arc_radius = if a.radius > largest_arc_radius {
+                a.radius
+            } else {
+                largest_arc_radius
+            };
+        }
         Ok(Polyarc {
             arcs,
             area,
@@ -179,6 +189,7 @@ impl Polyarc {
             end_normals,
             arc_bounds,
             arc_constants,
+            largest_arc_radius,
         })
     }
 
@@ -228,6 +239,11 @@ impl Polyarc {
     /// them, by the same operations, at every placement before 385bda1).
     pub fn arc_constants(&self) -> &[(f64, f64)] {
         &self.arc_constants
+    }
+    /// The largest of the arcs' radii (m), as the narrow phase's `largest_radius` folds it
+    /// over one body's world arcs (the same comparisons from 0: the same value).
+    pub fn largest_arc_radius(&self) -> f64 {
+        self.largest_arc_radius
     }
     /// True for the one-arc full circle.
     pub fn is_disc(&self) -> bool {

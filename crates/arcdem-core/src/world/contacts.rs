@@ -499,12 +499,18 @@ impl World {
                         }
                         None => self.pair_contact(a, b, *hist, law, disc_fast, hints),
                     };
-                    let margin = 1e-9 * (self.particles.bounding[a] + self.particles.bounding[b]);
-                    let bound = apart * (1.0 - 1e-6) - margin;
-                    *gap = if bound > 0.0 && bound.is_finite() {
-                        PairGap {
-                            bound,
-                            motion: moved,
+                    // a touching pair (apart = 0) would get a negative bound: none, unworked
+                    *gap = if apart > 0.0 {
+                        let p = &self.particles;
+                        let margin = 1e-9 * (p.bounding[a] + p.bounding[b]);
+                        let bound = apart * (1.0 - 1e-6) - margin;
+                        if bound > 0.0 && bound.is_finite() {
+                            PairGap {
+                                bound,
+                                motion: moved,
+                            }
+                        } else {
+                            PairGap::default()
                         }
                     } else {
                         PairGap::default()
@@ -514,8 +520,14 @@ impl World {
                     *pf = PairForce::of(&r, pos[a], pos[b], lens);
                     *rec = r;
                     *hist = h;
-                    let first_failed = if failed { k } else { usize::MAX };
-                    acc = merge_summaries(acc, (ratio, k, failed as u64, first_failed));
+                    // `merge_summaries(acc, (ratio, k, failed, k or none))`, spelt out
+                    if ratio > acc.0 || (ratio == acc.0 && k < acc.1) {
+                        (acc.0, acc.1) = (ratio, k);
+                    }
+                    if failed {
+                        acc.2 += 1;
+                        acc.3 = acc.3.min(k);
+                    }
                 }
                 acc
             })
@@ -559,11 +571,17 @@ impl World {
                 !(self.shapes[p.shape[a] as usize].is_disc()
                     && self.shapes[p.shape[b] as usize].is_disc())
             );
+            let (ra, rb) = (
+                self.shapes[p.shape[a] as usize].largest_arc_radius(),
+                self.shapes[p.shape[b] as usize].largest_arc_radius(),
+            );
             let lane = LensLane {
                 a: self.arcs_of(a),
                 b: self.arcs_of(b),
                 i: i as usize,
                 j: j as usize,
+                // the larger of the two (a select, as `largest_radius` folds them)
+                scale: if rb > ra { rb } else { ra },
             };
             todo.push((off as u16, lane));
         }
