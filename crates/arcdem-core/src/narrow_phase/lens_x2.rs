@@ -353,19 +353,34 @@ mod tests {
                 }
                 _ => ((rnd() * 4.0) as usize, (rnd() * b.len() as f64) as usize),
             };
-            poses.push((a, b, ra, rb, cb, hint));
+            // the length scale as the pair pass gives it: from the shapes, not the arcs
+            let (la, lb) = (
+                shapes[ka].largest_arc_radius(),
+                shapes[kb].largest_arc_radius(),
+            );
+            let scale = if lb > la { lb } else { la };
+            assert_eq!(scale.to_bits(), largest_radius(&a, &b).to_bits());
+            poses.push((a, b, ra, rb, cb, hint, scale));
         }
         let (mut scalar_certified, mut both, mut lanes) = (0, 0, 0);
         for w in poses.chunks(2) {
             let (p, q) = (&w[0], &w[w.len() - 1]);
-            type Pose = (Vec<WorldArc>, Vec<WorldArc>, f64, f64, Vec2, (usize, usize));
+            type Pose = (
+                Vec<WorldArc>,
+                Vec<WorldArc>,
+                f64,
+                f64,
+                Vec2,
+                (usize, usize),
+                f64,
+            );
             fn lane(x: &Pose) -> LensLane<'_> {
                 LensLane {
                     a: &x.0,
                     b: &x.1,
                     i: x.5 .0,
                     j: x.5 .1,
-                    scale: largest_radius(&x.0, &x.1),
+                    scale: x.6,
                 }
             }
             let got = certified_lens_x2([lane(p), lane(q)]);

@@ -499,7 +499,8 @@ impl World {
                         }
                         None => self.pair_contact(a, b, *hist, law, disc_fast, hints),
                     };
-                    // a touching pair (apart = 0) would get a negative bound: none, unworked
+                    // apart ≤ 0 (touching, or round-off below the circles' gap) or NaN would
+                    // give no bound (bound ≤ −margin or NaN): none, without the arithmetic
                     *gap = if apart > 0.0 {
                         let p = &self.particles;
                         let margin = 1e-9 * (p.bounding[a] + p.bounding[b]);
@@ -571,7 +572,7 @@ impl World {
                 !(self.shapes[p.shape[a] as usize].is_disc()
                     && self.shapes[p.shape[b] as usize].is_disc())
             );
-            let (ra, rb) = (
+            let (la, lb) = (
                 self.shapes[p.shape[a] as usize].largest_arc_radius(),
                 self.shapes[p.shape[b] as usize].largest_arc_radius(),
             );
@@ -581,7 +582,7 @@ impl World {
                 i: i as usize,
                 j: j as usize,
                 // the larger of the two (a select, as `largest_radius` folds them)
-                scale: if rb > ra { rb } else { ra },
+                scale: if lb > la { lb } else { la },
             };
             todo.push((off as u16, lane));
         }
