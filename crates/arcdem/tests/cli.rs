@@ -1353,11 +1353,18 @@ fn presets_print_as_configs() {
 
 /// `arcdem bench --json` on a workload, its JSON answer, with every key and the steps asked for
 /// (tightened: six of the keys were checked to be there, none of their values).
-fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
-    let out = arcdem()
-        .args(["bench", "--workload", workload, "--json"])
+/// `arcdem bench --workload W --steps S --warmup U`, for more flags or `.output()`.
+fn bench_cmd(workload: &str, steps: u64, warmup: u64) -> std::process::Command {
+    let mut cmd = arcdem();
+    cmd.args(["bench", "--workload", workload])
         .args(["--steps", &steps.to_string()])
-        .args(["--warmup", &warmup.to_string()])
+        .args(["--warmup", &warmup.to_string()]);
+    cmd
+}
+
+fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
+    let out = bench_cmd(workload, steps, warmup)
+        .arg("--json")
         .output()
         .unwrap();
     assert_ok(&out);
@@ -1429,18 +1436,7 @@ fn bench_json(workload: &str, steps: u64, warmup: u64) -> Value {
 /// times go to stderr.
 #[test]
 fn bench_prints_one_line_and_the_stages_on_stderr() {
-    let out = arcdem()
-        .args([
-            "bench",
-            "--workload",
-            "disc1k",
-            "--steps",
-            "2",
-            "--warmup",
-            "0",
-        ])
-        .output()
-        .unwrap();
+    let out = bench_cmd("disc1k", 2, 0).output().unwrap();
     assert_ok(&out);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(stdout.lines().count(), 1, "{stdout}");
@@ -1490,13 +1486,7 @@ fn bench_prints_json() {
     assert_eq!(initial, "3c37b1735358f1d8", "the shipped OVAL10K as loaded");
     assert_eq!(two["initial_state_hash"].as_str(), Some(initial));
     assert_ne!(initial, hash, "six steps moved the pack");
-    let out = arcdem()
-        .args(["bench", "--workload", "oval10k", "--json"])
-        .args(["--steps", "1", "--warmup", "0"])
-        .output()
-        .unwrap();
-    assert_ok(&out);
-    let cold: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cold = bench_json("oval10k", 1, 0);
     assert_eq!(
         cold["initial_state_hash"].as_str(),
         Some(initial),
@@ -1511,16 +1501,7 @@ fn bench_prints_json() {
 fn bench_saves_a_pack_that_from_reads() {
     let dir = scratch("bench-save");
     let oval = dir.join("oval1k.json.gz");
-    let out = arcdem()
-        .args([
-            "bench",
-            "--workload",
-            "oval1k",
-            "--steps",
-            "3",
-            "--warmup",
-            "0",
-        ])
+    let out = bench_cmd("oval1k", 3, 0)
         .arg("--save")
         .arg(&oval)
         .output()
@@ -1531,17 +1512,8 @@ fn bench_saves_a_pack_that_from_reads() {
         said.contains("saved: 1146 particles") && said.contains("carries"),
         "{said}"
     );
-    let out = arcdem()
-        .args([
-            "bench",
-            "--workload",
-            "oval10k",
-            "--json",
-            "--steps",
-            "2",
-            "--warmup",
-            "0",
-        ])
+    let out = bench_cmd("oval10k", 2, 0)
+        .arg("--json")
         .arg("--from")
         .arg(&oval)
         .output()
@@ -1558,16 +1530,7 @@ fn bench_saves_a_pack_that_from_reads() {
         "save and --from continue the run"
     );
     let disc = dir.join("disc1k.txt");
-    let out = arcdem()
-        .args([
-            "bench",
-            "--workload",
-            "disc1k",
-            "--steps",
-            "3",
-            "--warmup",
-            "0",
-        ])
+    let out = bench_cmd("disc1k", 3, 0)
         .arg("--save")
         .arg(&disc)
         .output()
