@@ -116,31 +116,39 @@ const FILL: WorldArc = WorldArc {
     br: 0.0,
 };
 
-/// The arc `k` of each lane's `arcs` ([`FILL`] past a lane's last arc), the spans, and the
-/// lanes that have an arc `k`.
+/// Arc `k` of each lane's `arcs` other than its arc `own` (the arcs before `own`, then those
+/// after it; [`FILL`] past a lane's last), the lanes whose arc spans less than π, and the
+/// lanes that have such an arc.
 #[inline(always)]
-fn arc_k(lanes: [&[WorldArc]; 2], k: usize) -> (Arc2, [f64; 2], M2) {
-    let pick = |l: usize| lanes[l].get(k).unwrap_or(&FILL);
-    let (p, q) = (pick(0), pick(1));
-    let present = mask(k < lanes[0].len(), k < lanes[1].len());
-    (Arc2::new(p, q), [p.span, q.span], present)
+fn other_arc_k(lanes: [&[WorldArc]; 2], own: [usize; 2], k: usize) -> (Arc2, M2, M2) {
+    let index = |l: usize| k + (k >= own[l]) as usize;
+    let (k0, k1) = (index(0), index(1));
+    let (p, q) = (
+        lanes[0].get(k0).unwrap_or(&FILL),
+        lanes[1].get(k1).unwrap_or(&FILL),
+    );
+    let present = mask(k0 < lanes[0].len(), k1 < lanes[1].len());
+    let minor = F2::new(p.span, q.span).lt(F2::splat(PI));
+    (Arc2::new(p, q), minor, present)
 }
 
 /// The lanes where every arc of `arcs` but the lens's own (`own`) misses the disc D (centre
-/// `m`, radius `rho`): `certified_lens`'s `misses` test, on both lanes.
+/// `m`, radius `rho`): `certified_lens`'s `misses` test, on both lanes. Only the other arcs
+/// are visited (one fewer than the longer lane's count): the same tests on the same arcs as
+/// visiting every arc with the lens's own masked out, as the conjunction does not depend on
+/// the order. A lane whose `own` is out of range has failed already (the caller's `ok`), so
+/// the arc it leaves out does not matter.
 #[inline(always)]
 fn others_miss(arcs: [&[WorldArc]; 2], own: [usize; 2], m: V2, rho: F2) -> M2 {
     let z = F2::splat(0.0);
     let n = arcs[0].len().max(arcs[1].len());
     let mut all = super::lanes::BOTH;
-    for k in 0..n {
-        let (w, span, present) = arc_k(arcs, k);
-        let counted = present & !mask(k == own[0], k == own[1]);
+    for k in 0..n.saturating_sub(1) {
+        let (w, minor, counted) = other_arc_k(arcs, own, k);
         let d = m - w.c;
         let d2 = d.norm2();
         let (out, inn) = (w.r + rho, w.r - rho);
         let circle = d2.gt(out * out) | (inn.gt(z) & d2.lt(inn * inn));
-        let minor = mask(span[0] < PI, span[1] < PI);
         let gate = d2.gt(F2::splat(4.0) * rho * rho) & minor;
         let cos2 = (d2 - rho * rho) * F2::splat(1.0 - 1e-12);
         let near = |u: V2| {

@@ -233,8 +233,11 @@ impl World {
             let base = self.arcs.as_ptr().wrapping_add(i * self.arc_stride) as *const i8;
             // every 64-byte line the block touches: the block need not start on a line
             let skew = base as usize & 63;
-            for off in (0..skew + bytes).step_by(64) {
-                prefetch_line(base.wrapping_add(off).wrapping_sub(skew));
+            let (first, end) = (base.wrapping_sub(skew), skew + bytes);
+            let mut off = 0;
+            while off < end {
+                prefetch_line(first.wrapping_add(off));
+                off += 64;
             }
         }
         let _ = i;
@@ -468,15 +471,30 @@ impl World {
                 let mut lenses = ArrayVec::new();
                 self.certified_lenses(c * PAIR_CHUNK, gaps, pfs, &mut lenses);
                 let mut lenses = lenses.iter().peekable();
-                let chunk = recs.iter_mut().zip(hists.iter_mut());
-                let chunk = chunk.zip(gaps.iter_mut().zip(pfs.iter_mut()));
-                for (off, ((rec, hist), (gap, pf))) in chunk.enumerate() {
+                let n = recs.len();
+                let (hists, gaps, pfs) = (&mut hists[..n], &mut gaps[..n], &mut pfs[..n]);
+                for off in 0..n {
                     let k = c * PAIR_CHUNK + off;
                     let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
-                    if let Some(next) = pairs.get(k + PREFETCH_AHEAD) {
-                        self.prefetch_arcs(next[1] as usize);
-                        self.prefetch_particle(next[1] as usize);
+                    // what the pair a few slots ahead will read of its second particle: nothing
+                    // when it has a gap bound (it is almost always skipped, reading only the
+                    // motion bound), its arcs only when `certified_lenses` has not read them
+                    // (a touching pair with a lens hint went through the kernel)
+                    let ahead = off + PREFETCH_AHEAD;
+                    if let (Some(next), Some(g), Some(f)) = (
+                        pairs.get(k + PREFETCH_AHEAD),
+                        gaps.get(ahead),
+                        pfs.get(ahead),
+                    ) {
+                        if !(g.bound > 0.0) {
+                            if !(f.active && f.lens.is_some()) {
+                                self.prefetch_arcs(next[1] as usize);
+                            }
+                            self.prefetch_particle(next[1] as usize);
+                        }
                     }
+                    let (rec, hist) = (&mut recs[off], &mut hists[off]);
+                    let (gap, pf) = (&mut gaps[off], &mut pfs[off]);
                     let moved = motion[a] + motion[b];
                     if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
                         // still provably apart: no contact, no spring (see [`PairGap`]); the
