@@ -188,7 +188,7 @@ pub fn segment_series(x: f64) -> f64 {
 }
 
 /// [`segment_series`] for any number type with `+` and `×` (`lift` makes a coefficient one):
-/// f64, or the narrow phase's two lanes, which then sum it in the same order, so each lane
+/// f64, or the narrow phase's lanes, which then sum it in the same order, so each lane
 /// gets the scalar bits.
 #[inline(always)]
 pub(crate) fn segment_series_of<T>(x: T, lift: impl Fn(f64) -> T) -> T

@@ -1464,7 +1464,7 @@ fn bench_prints_json() {
     assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
     // the final state's hash, pinned: OVAL10K after 1 + 5 steps (the lens hints, which a
     // saved state does not carry, are found at the first step and used from the second, so
-    // the two-lane lens kernel has run), as the code of e427041 (before that kernel) gave it;
+    // the lane lens kernel has run), as the code of e427041 (before that kernel) gave it;
     // and the same on two threads
     let hash = o["state_hash"].as_str().unwrap();
     assert_eq!(

@@ -16,13 +16,14 @@
 
 mod disc_wall;
 mod lanes;
-mod lens_x2;
+mod lens_lanes;
 mod polyarc_polyarc;
 mod polyarc_wall;
 mod region;
 
 pub use disc_wall::disc_wall;
-pub(crate) use lens_x2::{certified_lens_x2, LensLane};
+pub(crate) use lanes::LANES;
+pub(crate) use lens_lanes::{certified_lens_lanes, LensLane};
 pub use polyarc_polyarc::{
     disc_disc, polyarc_polyarc, polyarc_polyarc_near, polyarc_polyarc_near_checked,
     polyarc_polyarc_near_gap, polyarc_polyarc_near_hinted, LensArcs,

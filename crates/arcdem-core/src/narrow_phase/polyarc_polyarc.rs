@@ -262,7 +262,7 @@ fn certified_lens(a: &[WorldArc], b: &[WorldArc], i: usize, j: usize) -> Option<
     certified_lens_with(a, b, i, j, true)
 }
 
-/// [`certified_lens`], for the tests of the two-lane kernel.
+/// [`certified_lens`], for the tests of the lane kernel.
 #[cfg(test)]
 pub(super) fn certified_lens_for_tests(
     a: &[WorldArc],

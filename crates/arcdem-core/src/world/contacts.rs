@@ -8,7 +8,7 @@
 use super::World;
 use crate::contact::law::ContactLaw;
 use crate::math::Vec2;
-use crate::narrow_phase::{certified_lens_x2, disc_disc, ContactGeometry, LensLane};
+use crate::narrow_phase::{certified_lens_lanes, disc_disc, ContactGeometry, LensLane, LANES};
 use arrayvec::ArrayVec;
 use rayon::prelude::*;
 
@@ -554,7 +554,7 @@ impl World {
     }
 
     /// The lenses of a chunk's pairs (slot `first` onwards, with their gap bounds and last
-    /// packed forces) that the two-lane kernel certifies ([`crate::narrow_phase::certified_lens_x2`],
+    /// packed forces) that the lane kernel certifies ([`crate::narrow_phase::certified_lens_lanes`],
     /// docs/performance.md "Two lenses at a time"): (offset in the chunk, geometry), in slot
     /// order. A pair is tried when the pair pass would hand it to
     /// [`crate::narrow_phase::polyarc_polyarc_near_hinted`] with `touching` and a lens hint —
@@ -604,23 +604,24 @@ impl World {
             };
             todo.push((off as u16, lane));
         }
-        for (k, two) in todo.chunks(2).enumerate() {
+        for (k, group) in todo.chunks(LANES).enumerate() {
             // the second bodies' arcs a few lenses ahead (the first's come in order)
-            for ahead in todo.iter().skip(2 * k + PREFETCH_AHEAD).take(2) {
+            for ahead in todo.iter().skip(LANES * k + PREFETCH_AHEAD).take(LANES) {
                 self.prefetch_arcs(pairs[first + ahead.0 as usize][1] as usize);
             }
-            let (x, y) = (two[0], two[two.len() - 1]);
-            let [gx, gy] = certified_lens_x2([x.1, y.1]);
-            // (debug builds) each lane's geometry is what the scalar path finds
-            for (lane, g) in [(x.1, gx), (y.1, gy)] {
+            // a short last group repeats its last lane (whose answer is not used twice)
+            let got =
+                certified_lens_lanes(std::array::from_fn(|l| group[l.min(group.len() - 1)].1));
+            for (x, g) in group.iter().zip(got) {
+                // (debug builds) each lane's geometry is what the scalar path finds
                 debug_assert!(g.is_none_or(|g| {
-                    let hint = Some((lane.i as u8, lane.j as u8));
+                    let hint = Some((x.1.i as u8, x.1.j as u8));
                     // the centres and radii are not read on the certified branch
                     let scalar = crate::narrow_phase::polyarc_polyarc_near_hinted(
-                        lane.a,
+                        x.1.a,
                         Vec2::ZERO,
                         0.0,
-                        lane.b,
+                        x.1.b,
                         Vec2::ZERO,
                         0.0,
                         true,
@@ -628,12 +629,9 @@ impl World {
                     );
                     scalar.0 == Ok(Some(g))
                 }));
-            }
-            if let Some(g) = gx {
-                out.push((x.0, g));
-            }
-            if let (Some(g), 2) = (gy, two.len()) {
-                out.push((y.0, g));
+                if let Some(g) = g {
+                    out.push((x.0, g));
+                }
             }
         }
     }

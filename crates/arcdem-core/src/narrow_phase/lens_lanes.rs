@@ -1,11 +1,13 @@
-//! The certified two-crossing lens of two contacts at once (docs/performance.md, "Two lenses
-//! at a time"; the geometry is docs/theory.md §1.4, "Temporal coherence").
+//! The certified two-crossing lens of several contacts at once (docs/performance.md, "Two
+//! lenses at a time" and "Tenth round"; the geometry is docs/theory.md §1.4, "Temporal
+//! coherence").
 //!
 //! A touching pair whose lens sits on the arc pair of the last step takes
 //! `certified_lens` → `lens` in [`super::polyarc_polyarc`]: a chain of square roots and
 //! divisions (the circles' crossing, the chord, the normal, the segments, the centroid) that
-//! one contact cannot overlap with itself. [`certified_lens_x2`] runs that chain for two
-//! contacts in the two lanes of [`F2`], operation for operation as the scalar code (the same
+//! one contact cannot overlap with itself. [`certified_lens_lanes`] runs that chain for
+//! [`LANES`] contacts (four in one AVX register on the x86-64-v3 build, two in an SSE2 one on
+//! the baseline build) in the lanes of [`FL`], operation for operation as the scalar code (the same
 //! IEEE operations in the same order, so the same bits), without branches on the lanes' data.
 //! It covers the common case only — both pieces on the series branch of the segment formula
 //! (pieces under 35° on arcs of span ≥ 0.62 rad), both pieces of nonzero angle — and answers
@@ -14,11 +16,12 @@
 //! scalar certificate certifies (the same tests on the same values) with the scalar lens's
 //! result.
 
-use super::lanes::{mask, F2, M2, V2};
+use super::lanes::{all_lanes, mask_of, FL, LANES, M2, VL};
 use super::polyarc_polyarc::largest_radius;
 use super::region::WorldArc;
 use super::ContactGeometry;
 use crate::math::{segment_series_of, Vec2};
+use std::array::from_fn;
 use std::f64::consts::PI;
 
 /// One contact: the two bodies' world arcs, the arc pair (i of A, j of B) of its lens at
@@ -36,29 +39,29 @@ pub(crate) struct LensLane<'a> {
 /// One arc of each lane, as lanes.
 #[derive(Clone, Copy)]
 struct Arc2 {
-    c: V2,
-    r: F2,
-    ir: F2,
-    s: V2,
-    e: V2,
+    c: VL,
+    r: FL,
+    ir: FL,
+    s: VL,
+    e: VL,
 }
 
 impl Arc2 {
     #[inline(always)]
-    fn new(p: &WorldArc, q: &WorldArc) -> Arc2 {
+    fn new(w: [&WorldArc; LANES]) -> Arc2 {
         Arc2 {
-            c: V2::new(p.c, q.c),
-            r: F2::new(p.r, q.r),
-            ir: F2::new(p.ir, q.ir),
-            s: V2::new(p.s, q.s),
-            e: V2::new(p.e, q.e),
+            c: VL::from_lanes(from_fn(|l| w[l].c)),
+            r: FL::from_lanes(from_fn(|l| w[l].r)),
+            ir: FL::from_lanes(from_fn(|l| w[l].ir)),
+            s: VL::from_lanes(from_fn(|l| w[l].s)),
+            e: VL::from_lanes(from_fn(|l| w[l].e)),
         }
     }
 
     /// [`WorldArc::contains`] for arcs of span ≤ π (the only ones this kernel takes).
     #[inline(always)]
-    fn contains(&self, d: V2) -> M2 {
-        let z = F2::splat(0.0);
+    fn contains(&self, d: VL) -> M2 {
+        let z = FL::splat(0.0);
         self.s.cross(d).ge(z) & d.cross(self.e).ge(z)
     }
 }
@@ -68,11 +71,11 @@ impl Arc2 {
 /// lanes on the series branch with a nonzero angle). `span_ok`: the lanes whose arc spans at
 /// least 0.62 rad.
 #[inline(always)]
-fn series_segment(arc: &Arc2, span_ok: M2, u0: V2, u1: V2, d: V2, origin: V2) -> Piece {
-    let z = F2::splat(0.0);
+fn series_segment(arc: &Arc2, span_ok: M2, u0: VL, u1: VL, d: VL, origin: VL) -> Piece {
+    let z = FL::splat(0.0);
     let (cr, dt) = (u0.cross(u1), u0.dot(u1));
-    let sin_half = F2::splat(0.5) * (u1 - u0).norm();
-    let series = cr.ge(z) & dt.gt(z) & sin_half.lt(F2::splat(0.3)) & span_ok;
+    let sin_half = FL::splat(0.5) * (u1 - u0).norm();
+    let series = cr.ge(z) & dt.gt(z) & sin_half.lt(FL::splat(0.3)) & span_ok;
     let positive = sin_half.gt(z);
     // Region::support: the piece's ends, or the arc's extreme point when d is in the piece
     let inside = u0.cross(d).ge(z) & d.cross(u1).ge(z);
@@ -80,12 +83,12 @@ fn series_segment(arc: &Arc2, span_ok: M2, u0: V2, u1: V2, d: V2, origin: V2) ->
     let q1 = arc.c + u1.scale(arc.r) - origin;
     let ends = q0.dot(d).max(q1.dot(d));
     let extreme = ends.max((arc.c - origin).dot(d) + arc.r);
-    let support = F2::select(inside & positive, extreme, ends);
-    let p = segment_series_of(sin_half * sin_half, F2::splat);
+    let support = FL::select(inside & positive, extreme, ends);
+    let p = segment_series_of(sin_half * sin_half, FL::splat);
     let area = arc.r * arc.r * sin_half * sin_half * sin_half * p;
-    let dist = F2::splat(2.0) * arc.r / (F2::splat(3.0) * p);
+    let dist = FL::splat(2.0) * arc.r / (FL::splat(3.0) * p);
     // Region::add_segment with minor = true
-    let cos_half = F2::splat(0.5) * (u1 + u0).norm();
+    let cos_half = FL::splat(0.5) * (u1 + u0).norm();
     let bisector = u0.scale(cos_half) + u0.perp().scale(sin_half);
     let centroid = arc.c - origin + bisector.scale(dist);
     Piece {
@@ -98,9 +101,9 @@ fn series_segment(arc: &Arc2, span_ok: M2, u0: V2, u1: V2, d: V2, origin: V2) ->
 
 /// One arc piece of the lens (see [`series_segment`]).
 struct Piece {
-    area: F2,
-    centroid: V2,
-    support: F2,
+    area: FL,
+    centroid: VL,
+    support: FL,
     ok: M2,
 }
 
@@ -120,38 +123,34 @@ const FILL: WorldArc = WorldArc {
 /// after it; [`FILL`] past a lane's last), the lanes whose arc spans less than π, and the
 /// lanes that have such an arc.
 #[inline(always)]
-fn other_arc_k(lanes: [&[WorldArc]; 2], own: [usize; 2], k: usize) -> (Arc2, M2, M2) {
-    let index = |l: usize| k + (k >= own[l]) as usize;
-    let (k0, k1) = (index(0), index(1));
-    let (p, q) = (
-        lanes[0].get(k0).unwrap_or(&FILL),
-        lanes[1].get(k1).unwrap_or(&FILL),
-    );
-    let present = mask(k0 < lanes[0].len(), k1 < lanes[1].len());
-    let minor = F2::new(p.span, q.span).lt(F2::splat(PI));
-    (Arc2::new(p, q), minor, present)
+fn other_arc_k(lanes: [&[WorldArc]; LANES], own: [usize; LANES], k: usize) -> (Arc2, M2, M2) {
+    let index: [usize; LANES] = from_fn(|l| k + (k >= own[l]) as usize);
+    let w: [&WorldArc; LANES] = from_fn(|l| lanes[l].get(index[l]).unwrap_or(&FILL));
+    let present = mask_of(from_fn(|l| index[l] < lanes[l].len()));
+    let minor = FL::from_lanes(from_fn(|l| w[l].span)).lt(FL::splat(PI));
+    (Arc2::new(w), minor, present)
 }
 
 /// The lanes where every arc of `arcs` but the lens's own (`own`) misses the disc D (centre
-/// `m`, radius `rho`): `certified_lens`'s `misses` test, on both lanes. Only the other arcs
+/// `m`, radius `rho`): `certified_lens`'s `misses` test, on every lane. Only the other arcs
 /// are visited (one fewer than the longer lane's count): the same tests on the same arcs as
 /// visiting every arc with the lens's own masked out, as the conjunction does not depend on
 /// the order. A lane whose `own` is out of range has failed already (the caller's `ok`), so
 /// the arc it leaves out does not matter.
 #[inline(always)]
-fn others_miss(arcs: [&[WorldArc]; 2], own: [usize; 2], m: V2, rho: F2) -> M2 {
-    let z = F2::splat(0.0);
-    let n = arcs[0].len().max(arcs[1].len());
-    let mut all = super::lanes::BOTH;
+fn others_miss(arcs: [&[WorldArc]; LANES], own: [usize; LANES], m: VL, rho: FL) -> M2 {
+    let z = FL::splat(0.0);
+    let n = arcs.iter().map(|a| a.len()).max().unwrap_or(0);
+    let mut all = all_lanes(LANES);
     for k in 0..n.saturating_sub(1) {
         let (w, minor, counted) = other_arc_k(arcs, own, k);
         let d = m - w.c;
         let d2 = d.norm2();
         let (out, inn) = (w.r + rho, w.r - rho);
         let circle = d2.gt(out * out) | (inn.gt(z) & d2.lt(inn * inn));
-        let gate = d2.gt(F2::splat(4.0) * rho * rho) & minor;
-        let cos2 = (d2 - rho * rho) * F2::splat(1.0 - 1e-12);
-        let near = |u: V2| {
+        let gate = d2.gt(FL::splat(4.0) * rho * rho) & minor;
+        let cos2 = (d2 - rho * rho) * FL::splat(1.0 - 1e-12);
+        let near = |u: VL| {
             let k = u.dot(d);
             k.gt(z) & (k * k).ge(cos2)
         };
@@ -164,28 +163,20 @@ fn others_miss(arcs: [&[WorldArc]; 2], own: [usize; 2], m: V2, rho: F2) -> M2 {
 /// `certified_lens` for two contacts: `Some(geometry)` for a lane whose lens this kernel
 /// certifies (the scalar path's result, bit for bit), `None` for a lane the caller must hand
 /// to the scalar path (docs above).
-pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2] {
-    let z = F2::splat(0.0);
+pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> [Option<ContactGeometry>; LANES] {
+    let z = FL::splat(0.0);
     // the lanes' arcs i and j (any arc where a hint is out of range: the lane fails)
-    let get = |arcs: &[WorldArc], k: usize| arcs.get(k).copied();
-    let (ai0, bj0, ai1, bj1) = (
-        get(l[0].a, l[0].i),
-        get(l[0].b, l[0].j),
-        get(l[1].a, l[1].i),
-        get(l[1].b, l[1].j),
-    );
-    let mut ok = mask(ai0.is_some() & bj0.is_some(), ai1.is_some() & bj1.is_some());
-    let (ai0, bj0, ai1, bj1) = (
-        ai0.unwrap_or(FILL),
-        bj0.unwrap_or(FILL),
-        ai1.unwrap_or(FILL),
-        bj1.unwrap_or(FILL),
-    );
+    let ai: [Option<&WorldArc>; LANES] = from_fn(|k| l[k].a.get(l[k].i));
+    let bj: [Option<&WorldArc>; LANES] = from_fn(|k| l[k].b.get(l[k].j));
+    let mut ok = mask_of(from_fn(|k| ai[k].is_some() & bj[k].is_some()));
+    let ai: [&WorldArc; LANES] = from_fn(|k| ai[k].unwrap_or(&FILL));
+    let bj: [&WorldArc; LANES] = from_fn(|k| bj[k].unwrap_or(&FILL));
     let minor = |w: &WorldArc| w.span < PI;
-    ok &= mask(minor(&ai0) & minor(&bj0), minor(&ai1) & minor(&bj1));
+    ok &= mask_of(from_fn(|k| minor(ai[k]) & minor(bj[k])));
     let wide = |w: &WorldArc| w.span >= 0.62;
-    let (span_a, span_b) = (mask(wide(&ai0), wide(&ai1)), mask(wide(&bj0), wide(&bj1)));
-    let (ai, bj) = (Arc2::new(&ai0, &ai1), Arc2::new(&bj0, &bj1));
+    let span_a = mask_of(from_fn(|k| wide(ai[k])));
+    let span_b = mask_of(from_fn(|k| wide(bj[k])));
+    let (ai, bj) = (Arc2::new(ai), Arc2::new(bj));
 
     // arc_arc_crossings(ai, bj): the two circles' crossings, both on both arcs
     let d = bj.c - ai.c;
@@ -196,7 +187,7 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
     let dist = d2.sqrt();
     ok &= !dist.le(rd.abs());
     let nrm = d.over(dist);
-    let two = F2::splat(2.0);
+    let two = FL::splat(2.0);
     let s = (bj.r - dist + ai.r) * (bj.r + dist - ai.r) / (two * dist);
     let a = ai.r - s;
     let h2 = s * (two * ai.r - s);
@@ -215,27 +206,27 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
 
     // certified_lens: the chord, the disc D on it, every other arc missing D
     debug_assert!(l.iter().all(|l| l.scale == largest_radius(l.a, l.b)));
-    let scale = F2::new(l[0].scale, l[1].scale);
+    let scale = FL::from_lanes(from_fn(|k| l[k].scale));
     let chord = (p_m - p_p).norm();
-    ok &= chord.ge(F2::splat(1e-4) * scale);
-    let m = (p_p + p_m).scale(F2::splat(0.5));
-    let rho = F2::splat(0.5) * chord * F2::splat(1.0 + 1e-6) + F2::splat(1e-8) * scale;
+    ok &= chord.ge(FL::splat(1e-4) * scale);
+    let m = (p_p + p_m).scale(FL::splat(0.5));
+    let rho = FL::splat(0.5) * chord * FL::splat(1.0 + 1e-6) + FL::splat(1e-8) * scale;
     if ok == 0 {
-        return [None, None];
+        return [None; LANES];
     }
-    ok &= others_miss([l[0].a, l[1].a], [l[0].i, l[1].i], m, rho);
-    ok &= others_miss([l[0].b, l[1].b], [l[0].j, l[1].j], m, rho);
+    ok &= others_miss(from_fn(|k| l[k].a), from_fn(|k| l[k].i), m, rho);
+    ok &= others_miss(from_fn(|k| l[k].b), from_fn(|k| l[k].j), m, rho);
 
     // lens: one crossing entering B, one leaving, both pieces forward
     ok &= enter_p ^ enter_m;
-    let pick = |first: V2, second: V2| V2::select(enter_p, first, second);
+    let pick = |first: VL, second: VL| VL::select(enter_p, first, second);
     let (entry_ua, exit_ua) = (pick(ua_p, ua_m), pick(ua_m, ua_p));
     let (entry_ub, exit_ub) = (pick(ub_p, ub_m), pick(ub_m, ub_p));
     let (entry_p, exit_p) = (pick(p_p, p_m), pick(p_m, p_p));
     ok &= entry_ua.cross(exit_ua).ge(z) & exit_ub.cross(entry_ub).ge(z);
-    let tol = F2::splat(1e-12) * scale;
+    let tol = FL::splat(1e-12) * scale;
     // from zero, as the scalar lens sums it (a −0.0 component becomes +0.0)
-    let ln = V2::splat(Vec2::ZERO) + (exit_p - entry_p).rperp();
+    let ln = VL::splat(Vec2::ZERO) + (exit_p - entry_p).rperp();
     ok &= !chord.le(tol);
     let normal = ln.over(chord);
     let origin = entry_p;
@@ -243,10 +234,10 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
     let piece_b = series_segment(&bj, span_b, exit_ub, entry_ub, -normal, origin);
     ok &= piece_a.ok & piece_b.ok;
     // Region: max_along from −∞ over A's piece, min_along from +∞ over B's (of −support)
-    let max_along = F2::splat(f64::NEG_INFINITY).max(piece_a.support);
-    let min_along = F2::splat(f64::INFINITY).min(-piece_b.support);
+    let max_along = FL::splat(f64::NEG_INFINITY).max(piece_a.support);
+    let min_along = FL::splat(f64::INFINITY).min(-piece_b.support);
     let seg_area = z + piece_a.area + piece_b.area;
-    let seg_moment = V2::splat(Vec2::ZERO)
+    let seg_moment = VL::splat(Vec2::ZERO)
         + piece_a.centroid.scale(piece_a.area)
         + piece_b.centroid.scale(piece_b.area);
     // Region::finish over the vertices p1 − origin and exit − origin
@@ -255,9 +246,9 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
     let c01 = v0.cross(v1);
     let c10 = v1.cross(v0);
     let pa = z + c01 + c10;
-    let pm = V2::splat(Vec2::ZERO) + (v0 + v1).scale(c01) + (v1 + v0).scale(c10);
-    let poly_area = F2::splat(0.5) * pa;
-    let poly_moment = pm.over(F2::splat(6.0));
+    let pm = VL::splat(Vec2::ZERO) + (v0 + v1).scale(c01) + (v1 + v0).scale(c10);
+    let poly_area = FL::splat(0.5) * pa;
+    let poly_moment = pm.over(FL::splat(6.0));
     let area = poly_area + seg_area;
     let moment = poly_moment + seg_moment;
     ok &= area.gt(z);
@@ -283,7 +274,7 @@ pub(crate) fn certified_lens_x2(l: [LensLane; 2]) -> [Option<ContactGeometry>; 2
             crossings: 2,
         })
     };
-    [lane(0), lane(1)]
+    from_fn(lane)
 }
 
 #[cfg(test)]
@@ -371,8 +362,7 @@ mod tests {
             poses.push((a, b, ra, rb, cb, hint, scale));
         }
         let (mut scalar_certified, mut both, mut lanes) = (0, 0, 0);
-        for w in poses.chunks(2) {
-            let (p, q) = (&w[0], &w[w.len() - 1]);
+        for w in poses.chunks(LANES) {
             type Pose = (
                 Vec<WorldArc>,
                 Vec<WorldArc>,
@@ -391,8 +381,9 @@ mod tests {
                     scale: x.6,
                 }
             }
-            let got = certified_lens_x2([lane(p), lane(q)]);
-            for (k, x) in [p, q].into_iter().enumerate() {
+            // a short last chunk repeats its last pose
+            let got = certified_lens_lanes(from_fn(|k| lane(&w[k.min(w.len() - 1)])));
+            for (k, x) in w.iter().enumerate() {
                 lanes += 1;
                 let hint = Some((x.5 .0 as u8, x.5 .1 as u8));
                 let (scalar, _, _) =
@@ -415,7 +406,7 @@ mod tests {
                 }
             }
         }
-        assert!(discs > 1_000 && out_of_range > 500 && lanes == 12_002);
+        assert!(discs > 1_000 && out_of_range > 500 && lanes == 12_001);
         assert!(
             scalar_certified > lanes / 2 && both * 100 > scalar_certified * 97,
             "{lanes} lanes, {scalar_certified} certified by the scalar path, {both} by the kernel"
