@@ -468,41 +468,31 @@ impl World {
             .enumerate()
             .map(|(c, ((recs, hists), (gaps, pfs)))| {
                 let mut acc = NO_PAIRS;
-                let mut lenses = ArrayVec::new();
-                self.certified_lenses(c * PAIR_CHUNK, gaps, pfs, &mut lenses);
+                let (mut evaluate, mut lenses) = (ArrayVec::new(), ArrayVec::new());
+                self.certified_lenses(c * PAIR_CHUNK, gaps, pfs, &mut evaluate, &mut lenses);
                 let mut lenses = lenses.iter().peekable();
                 let n = recs.len();
                 let (hists, gaps, pfs) = (&mut hists[..n], &mut gaps[..n], &mut pfs[..n]);
-                for off in 0..n {
+                for (e, &off) in evaluate.iter().enumerate() {
+                    let off = off as usize;
                     let k = c * PAIR_CHUNK + off;
                     let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
-                    // what the pair a few slots ahead will read of its second particle: nothing
-                    // when it has a gap bound (it is almost always skipped, reading only the
-                    // motion bound), its arcs only when `certified_lenses` has not read them
-                    // (a touching pair with a lens hint went through the kernel)
-                    let ahead = off + PREFETCH_AHEAD;
-                    if let (Some(next), Some(g), Some(f)) = (
-                        pairs.get(k + PREFETCH_AHEAD),
-                        gaps.get(ahead),
-                        pfs.get(ahead),
-                    ) {
-                        if !(g.bound > 0.0) {
-                            if !(f.active && f.lens.is_some()) {
-                                self.prefetch_arcs(next[1] as usize);
-                            }
-                            self.prefetch_particle(next[1] as usize);
+                    // what the pair evaluated a few places ahead will read of its second
+                    // particle: its arcs only when `certified_lenses` has not read them (a
+                    // touching pair with a lens hint went through the kernel)
+                    if let Some(&ahead) = evaluate.get(e + PREFETCH_AHEAD) {
+                        let ahead = ahead as usize;
+                        let next = pairs[c * PAIR_CHUNK + ahead][1] as usize;
+                        let f = &pfs[ahead];
+                        if !(f.active && f.lens.is_some()) {
+                            self.prefetch_arcs(next);
                         }
+                        self.prefetch_particle(next);
                     }
                     let (rec, hist) = (&mut recs[off], &mut hists[off]);
                     let (gap, pf) = (&mut gaps[off], &mut pfs[off]);
                     let moved = motion[a] + motion[b];
-                    if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
-                        // still provably apart: no contact, no spring (see [`PairGap`]); the
-                        // record, spring and packed force were cleared when the gap was found
-                        debug_assert!(!rec.active && *hist == 0.0 && !pf.active);
-                        continue;
-                    }
-                    // the lens certified two at a time, if this pair's was: what
+                    // the lens certified in lanes, if this pair's was: what
                     // `pair_contact` would find (see `certified_lenses`)
                     let certified = lenses.next_if(|l| l.0 as usize == off).map(|l| l.1);
                     // the lens hint is read only with `touching` (polyarc_polyarc_near_hinted)
@@ -553,35 +543,45 @@ impl World {
             .reduce(|| NO_PAIRS, merge_summaries)
     }
 
-    /// The lenses of a chunk's pairs (slot `first` onwards, with their gap bounds and last
-    /// packed forces) that the lane kernel certifies ([`crate::narrow_phase::certified_lens_lanes`],
-    /// docs/performance.md "Two lenses at a time"): (offset in the chunk, geometry), in slot
-    /// order. A pair is tried when the pair pass would hand it to
-    /// [`crate::narrow_phase::polyarc_polyarc_near_hinted`] with `touching` and a lens hint —
-    /// not skipped by its gap bound, bounding circles overlapping, touching at the last step,
-    /// a hint, not exhaustive — where that function's certified lens is exactly this geometry;
-    /// the pairs not listed take the scalar path as before.
+    /// The pairs of a chunk (slot `first` onwards, with their gap bounds and last packed
+    /// forces) that the pair pass evaluates (`evaluate`: offsets in the chunk, in slot order):
+    /// those not still provably apart by their gap bound ([`PairGap`]; the others keep the
+    /// record, spring and packed force cleared when the gap was found: no contact, no spring).
+    /// And of those, the lenses that the lane kernel certifies
+    /// ([`crate::narrow_phase::certified_lens_lanes`], docs/performance.md "Two lenses at a
+    /// time"): (offset, geometry), in slot order. A pair is tried when the pair pass would hand
+    /// it to [`crate::narrow_phase::polyarc_polyarc_near_hinted`] with `touching` and a lens
+    /// hint — bounding circles overlapping, touching at the last step, a hint, not exhaustive —
+    /// where that function's certified lens is exactly this geometry; the pairs not listed
+    /// take the scalar path as before.
     fn certified_lenses(
         &self,
         first: usize,
         gaps: &[PairGap],
         pfs: &[PairForce],
+        evaluate: &mut ArrayVec<u16, PAIR_CHUNK>,
         out: &mut ArrayVec<(u16, ContactGeometry), PAIR_CHUNK>,
     ) {
-        if self.exhaustive {
-            return;
-        }
         let (pairs, p, motion) = (&self.neighbours.pairs, &self.particles, &self.motion);
+        let exhaustive = self.exhaustive;
         let mut todo: ArrayVec<(u16, LensLane), PAIR_CHUNK> = ArrayVec::new();
         for (off, (gap, pf)) in gaps.iter().zip(pfs).enumerate() {
             let [a, b] = pairs[first + off];
             let (a, b) = (a as usize, b as usize);
-            let Some((i, j)) = pf.lens else { continue };
-            // the tests of the pair pass and of `pair_contact` before the narrow phase
             let moved = motion[a] + motion[b];
-            let skipped = gap.bound > 0.0 && moved - gap.motion < gap.bound;
+            if !exhaustive && gap.bound > 0.0 && moved - gap.motion < gap.bound {
+                // still provably apart (the record, spring and packed force are cleared)
+                debug_assert!(!pf.active);
+                continue;
+            }
+            evaluate.push(off as u16);
+            if exhaustive {
+                continue;
+            }
+            let Some((i, j)) = pf.lens else { continue };
+            // the test of `pair_contact` before the narrow phase
             let rb = p.bounding[a] + p.bounding[b];
-            if !pf.active || skipped || (p.pos[b] - p.pos[a]).norm2() >= rb * rb {
+            if !pf.active || (p.pos[b] - p.pos[a]).norm2() >= rb * rb {
                 continue;
             }
             // two discs never carry a lens (`disc_disc` gives none), so `pair_contact`'s
