@@ -337,13 +337,16 @@ fn certified_lens_with(
 
 /// A separation of two bodies that the centre line does not separate (0 when none is found):
 /// along the line through the centres of A's arc that supports it along `u` and B's arc that
-/// supports it along −u, the closest points' normal when those arcs hold them; up to eight
+/// supports it along −u, the closest points' normal when those arcs hold them; up to four
 /// axes, each from the last one's arcs (the first axis that separates them wins). Any axis
 /// gives a valid bound (the bodies are at least that far apart). Two tries left 770 of an oval
 /// world's candidate pairs per step without a bound, to be evaluated again at every step;
-/// eight leave 314 (docs/performance.md, "Eighth round").
+/// eight leave 314 (docs/performance.md, "Eighth round"), and so do four: on OVAL10K every
+/// separation found was found by the third axis, and the 314 pairs left cycle through their
+/// eight axes without one (tenth round). The bound only lets the pass skip a pair's
+/// evaluation, so the number of tries changes the work, never a result.
 fn separation_by_arcs(a: &[WorldArc], b: &[WorldArc], mut u: Vec2) -> f64 {
-    for _ in 0..8 {
+    for _ in 0..4 {
         let (Some(ia), Some(ib)) = (supporting_arc(a, u), supporting_arc(b, -u)) else {
             return 0.0;
         };
