@@ -17,7 +17,7 @@
 mod disc_wall;
 mod lanes;
 mod lens_lanes;
-mod polyarc_polyarc;
+pub mod polyarc_polyarc;
 mod polyarc_wall;
 mod region;
 
@@ -26,7 +26,8 @@ pub(crate) use lanes::LANES;
 pub(crate) use lens_lanes::{certified_lens_lanes, LensLane};
 pub use polyarc_polyarc::{
     disc_disc, polyarc_polyarc, polyarc_polyarc_near, polyarc_polyarc_near_checked,
-    polyarc_polyarc_near_gap, polyarc_polyarc_near_hinted, LensArcs,
+    polyarc_polyarc_near_gap, polyarc_polyarc_near_hinted, polyarc_polyarc_near_hints, ArcHint,
+    LensArcs,
 };
 pub use polyarc_wall::{polyarc_wall, polyarc_wall_checked};
 pub use region::{support, WorldArc};

@@ -151,6 +151,38 @@ pub fn polyarc_polyarc_near_gap(
 /// The arcs (index in A, index in B) of a two-crossing lens: where the next step looks first.
 pub type LensArcs = Option<(u8, u8)>;
 
+/// Where a touching pair's next step looks first (temporal coherence): the arc pair of a
+/// two-crossing lens ([`certified_lens`]), or the arc pairs (A arc, B arc) of the two crossings
+/// of an overlap that spans one arc junction of A, of B, or one of each
+/// ([`certified_junction`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ArcHint {
+    /// No hint: the full path.
+    #[default]
+    None,
+    /// A lens on arc i of A and arc j of B.
+    Lens(u8, u8),
+    /// The two crossings' arc pairs, in the full path's order of finding them.
+    Junction([(u8, u8); 2]),
+}
+
+impl ArcHint {
+    /// The lens arcs, if the hint is a lens.
+    #[inline]
+    pub fn lens(self) -> LensArcs {
+        match self {
+            ArcHint::Lens(i, j) => Some((i, j)),
+            _ => None,
+        }
+    }
+}
+
+impl From<LensArcs> for ArcHint {
+    fn from(l: LensArcs) -> Self {
+        l.map_or(ArcHint::None, |(i, j)| ArcHint::Lens(i, j))
+    }
+}
+
 /// [`polyarc_polyarc_near_gap`] with a hint of temporal coherence: `lens_arcs`, the arc pair
 /// whose two crossings made the contact at the last step. When that arc pair still makes a
 /// lens and [`certified_lens`] proves that no other arc pair can cross, the lens is the whole
@@ -175,16 +207,52 @@ pub fn polyarc_polyarc_near_hinted(
     f64,
     LensArcs,
 ) {
-    if let (true, Some((i, j))) = (touching, lens_arcs) {
-        if let Some(g) = certified_lens(a, b, i as usize, j as usize) {
-            return (Ok(Some(g)), 0.0, lens_arcs);
+    let (result, gap, hint) =
+        polyarc_polyarc_near_hints(a, ca, ra, b, cb, rb, touching, lens_arcs.into());
+    (result, gap, hint.lens())
+}
+
+/// [`polyarc_polyarc_near_hinted`] with the junction hints as well: a hint
+/// [`ArcHint::Junction`] (the two crossings' arc pairs at the last step) is tried by
+/// [`certified_junction`], which returns the full path's result when it proves that no other
+/// arc pair can cross. Returns the hint for the next step (a lens or a junction contact's
+/// arcs); as with the lens hint, any value gives the same result.
+#[allow(clippy::too_many_arguments)]
+pub fn polyarc_polyarc_near_hints(
+    a: &[WorldArc],
+    ca: Vec2,
+    ra: f64,
+    b: &[WorldArc],
+    cb: Vec2,
+    rb: f64,
+    touching: bool,
+    hint: ArcHint,
+) -> (
+    Result<Option<ContactGeometry>, GeometryFailure>,
+    f64,
+    ArcHint,
+) {
+    if touching {
+        match hint {
+            ArcHint::Lens(i, j) => {
+                if let Some(g) = certified_lens(a, b, i as usize, j as usize) {
+                    return (Ok(Some(g)), 0.0, hint);
+                }
+            }
+            ArcHint::Junction(h) => {
+                let mut found = ArcHint::None;
+                if let Some(result) = certified_junction(a, b, h, &mut found) {
+                    return (result, 0.0, found);
+                }
+            }
+            ArcHint::None => {}
         }
     }
-    let mut found = None;
+    let mut found = ArcHint::None;
     let d = cb - ca;
     let n = d.norm();
     if n == 0.0 || a.len() > 64 || b.len() > 64 {
-        let result = overlap_with(a, b, ALL_ARCS, ALL_ARCS, true, &mut found);
+        let result = overlap_hinted(a, b, ALL_ARCS, ALL_ARCS, true, &mut found);
         return (result, 0.0, found);
     }
     let u = d / n;
@@ -204,7 +272,7 @@ pub fn polyarc_polyarc_near_hinted(
     } else {
         let (hi_a, lo_b) = (support(a, u), -support(b, -u));
         if hi_a < lo_b {
-            return (Ok(None), lo_b - hi_a, None);
+            return (Ok(None), lo_b - hi_a, ArcHint::None);
         }
         (hi_a, lo_b)
     };
@@ -221,10 +289,10 @@ pub fn polyarc_polyarc_near_hinted(
         mask_b |= (keep as u64) << k;
     }
     if mask_a == 0 || mask_b == 0 {
-        return (Ok(None), separation_by_arcs(a, b, u), None);
+        return (Ok(None), separation_by_arcs(a, b, u), ArcHint::None);
     }
-    match overlap_with(a, b, mask_a, mask_b, true, &mut found) {
-        Ok(None) => (Ok(None), separation_by_arcs(a, b, u), None),
+    match overlap_hinted(a, b, mask_a, mask_b, true, &mut found) {
+        Ok(None) => (Ok(None), separation_by_arcs(a, b, u), ArcHint::None),
         other => (other, 0.0, found),
     }
 }
@@ -239,6 +307,192 @@ pub(super) fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
         m = if w.r > m { w.r } else { m };
     }
     m
+}
+
+/// The hint of a two-crossing overlap that is not a lens on one arc pair: the crossings' arc
+/// pairs when they are on one arc or two adjacent arcs of each body ([`certified_junction`]
+/// takes nothing else), else none.
+fn junction_hint(c0: &Crossing, c1: &Crossing) -> ArcHint {
+    let arcs = |c: &Crossing| Some((u8::try_from(c.a.arc).ok()?, u8::try_from(c.b.arc).ok()?));
+    match (arcs(c0), arcs(c1)) {
+        (Some(p), Some(q)) if p != q => ArcHint::Junction([p, q]),
+        _ => ArcHint::None,
+    }
+}
+
+/// Whether arc `w` misses the disc D (centre `m`, radius `rho`): its circle does, or (with
+/// `cone`) its range of directions misses the cone of directions from its centre to D
+/// (docs/theory.md §1.4, "Temporal coherence"; the test of [`certified_lens`]).
+#[inline(always)]
+fn misses_disc(w: &WorldArc, m: Vec2, rho: f64, cone: bool) -> bool {
+    let pi = std::f64::consts::PI;
+    let d = m - w.c;
+    let d2 = d.norm2();
+    let (out, inn) = (w.r + rho, w.r - rho);
+    if (d2 > out * out) | ((inn > 0.0) & (d2 < inn * inn)) {
+        return true;
+    }
+    if !cone || !(d2 > 4.0 * rho * rho) || !(w.span < pi) {
+        return false;
+    }
+    let cos2 = (d2 - rho * rho) * (1.0 - 1e-12);
+    let near = |u: Vec2| {
+        let k = u.dot(d);
+        (k > 0.0) & (k * k >= cos2)
+    };
+    !(w.contains(d) | near(w.s) | near(w.e))
+}
+
+/// The overlap of a contact that spans one arc junction of A, or of B, or one of each, when
+/// it is provably all of A ∩ B (docs/theory.md §1.4, "Junction contacts"): the full path's
+/// result, bit for bit, without the masks and the loop over every arc pair. `h` holds the arc
+/// pairs of the two crossings at the last step. The involved arcs (one or two adjacent arcs of
+/// each body, each of span < π) are crossed pair by pair in the full path's order, and there
+/// must be exactly two crossings, E entering B and X leaving it; A's outline from E forward
+/// to X must stay on E's arc or pass one junction into the next arc, and B's from X forward
+/// to E likewise; each of these two chains must turn by less than a right angle (its end
+/// normals u₀, u₁ with u₀ × u₁ ≥ 0 and u₀ · u₁ > 0), so that every point P of it sees the
+/// chord EX at an angle ∠EPX ≥ π − (the turn) ≥ π/2, i.e. lies in the disc D on EX as
+/// diameter; the chord must be at least 10⁻⁴ of the largest radius; and every arc that is not
+/// involved must miss D (inflated as in [`certified_lens`]). Then the only points of ∂B on
+/// A's chain are E and X (no other arc of B reaches D, and the involved pairs cross only
+/// there), so A's chain lies in B, and likewise B's chain in A; the closed curve of the two
+/// chains lies on ∂(A ∩ B), a single closed curve (A ∩ B is convex), and so is all of it:
+/// every crossing of the full path lies on it, inside D, where no other arc reaches. The full
+/// path therefore finds exactly these crossings (the same [`arc_arc_crossings`] calls, in the
+/// same order) and hands them to the same [`crossings_overlap`]. `None` when a condition
+/// fails (the caller then runs the full path); `found` is set to the next step's hint.
+fn certified_junction(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    h: [(u8, u8); 2],
+    found: &mut ArcHint,
+) -> Option<Result<Option<ContactGeometry>, GeometryFailure>> {
+    let pi = std::f64::consts::PI;
+    let (na, nb) = (a.len(), b.len());
+    let [(i0, j0), (i1, j1)] = h.map(|(i, j)| (i as usize, j as usize));
+    if i0.max(i1) >= na || j0.max(j1) >= nb || (i0 == i1 && j0 == j1) {
+        return None;
+    }
+    // the involved arcs of each body, ascending: one, or two adjacent ones
+    let involved = |x: usize, y: usize, n: usize| -> Option<ArrayVec<usize, 2>> {
+        let mut v = ArrayVec::new();
+        v.push(x.min(y));
+        if x != y {
+            if (x + 1) % n != y && (y + 1) % n != x {
+                return None;
+            }
+            v.push(x.max(y));
+        }
+        Some(v)
+    };
+    let (ia, jb) = (involved(i0, i1, na)?, involved(j0, j1, nb)?);
+    if ia.iter().any(|&i| !(a[i].span < pi)) || jb.iter().any(|&j| !(b[j].span < pi)) {
+        return None;
+    }
+    let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
+    for &i in &ia {
+        for &j in &jb {
+            // the full path's bounding-circle test, then the same call
+            let rb = a[i].br + b[j].br;
+            if (a[i].bc - b[j].bc).norm2() > rb * rb {
+                continue;
+            }
+            arc_arc_crossings(&a[i], i, &b[j], j, &mut cr);
+        }
+    }
+    if cr.len() != 2 || cr[0].entering == cr[1].entering {
+        return None;
+    }
+    let (e, x) = if cr[0].entering {
+        (&cr[0], &cr[1])
+    } else {
+        (&cr[1], &cr[0])
+    };
+    // A from E forward to X, B from X forward to E: on one arc, or across one junction
+    let onward = |from: usize, to: usize, n: usize| from == to || (from + 1) % n == to;
+    if !onward(e.a.arc, x.a.arc, na) || !onward(x.b.arc, e.b.arc, nb) {
+        return None;
+    }
+    let quarter = |u0: Vec2, u1: Vec2| (u0.cross(u1) >= 0.0) & (u0.dot(u1) > 1e-9);
+    if !quarter(e.a.u, x.a.u) || !quarter(x.b.u, e.b.u) {
+        return None;
+    }
+    let scale = largest_radius(a, b);
+    let chord = (x.a.p - e.a.p).norm();
+    if !(chord >= 1e-4 * scale) {
+        return None;
+    }
+    let m = (e.a.p + x.a.p) * 0.5;
+    let rho = 0.5 * chord * (1.0 + 1e-6) + 1e-8 * scale;
+    let others_a = a
+        .iter()
+        .enumerate()
+        .all(|(k, w)| ia.contains(&k) || misses_disc(w, m, rho, true));
+    let others_b = b
+        .iter()
+        .enumerate()
+        .all(|(k, w)| jb.contains(&k) || misses_disc(w, m, rho, true));
+    if !(others_a && others_b) {
+        return None;
+    }
+    if cr[0].a.arc == cr[1].a.arc && cr[0].b.arc == cr[1].b.arc {
+        // a lens after all: the full path's lens shortcut
+        return Some(crossings_overlap(a, b, &mut cr, true, found));
+    }
+    Some(junction_overlap(a, b, cr[0], cr[1], scale, found))
+}
+
+/// [`crossings_overlap`] for the two crossings `c0`, `c1` (in the order found) of a certified
+/// junction contact, one entering B and one leaving it, not on one arc pair: the general
+/// path's operations on two crossings, without its sorts. With two crossings, one entering,
+/// the general path walks from the entering one E whatever their order along A, and the
+/// next crossing after the exit X along B is E; the positions along the arcs are read only
+/// by a walk that stays on one arc (and by the order along A, which decides the hint's
+/// order), so only those are computed.
+fn junction_overlap(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    mut c0: Crossing,
+    mut c1: Crossing,
+    scale: f64,
+    hint: &mut ArcHint,
+) -> Result<Option<ContactGeometry>, GeometryFailure> {
+    if c0.a.arc == c1.a.arc {
+        c0.a.t = a[c0.a.arc].param(c0.a.u);
+        c1.a.t = a[c1.a.arc].param(c1.a.u);
+    }
+    if c0.b.arc == c1.b.arc {
+        c0.b.t = b[c0.b.arc].param(c0.b.u);
+        c1.b.t = b[c1.b.arc].param(c1.b.u);
+    }
+    let (e, x) = if c0.entering { (&c0, &c1) } else { (&c1, &c0) };
+    // from zero, as the general path sums it
+    let ln = Vec2::ZERO + (x.a.p - e.a.p).rperp();
+    let chord = ln.norm();
+    if chord <= 1e-14 * scale {
+        return Ok(None); // a grazing contact
+    }
+    let normal = ln / chord;
+    let p1 = e.a.p;
+    let mut region = Region::new(p1, normal);
+    region.walk(a, e.a, x.a, true);
+    region.walk(b, x.b, e.b, false);
+    if region.overflow {
+        return Err(GeometryFailure::RegionOverflow);
+    }
+    let result = closed(&region, chord, normal, p1, x.a.p, 2);
+    if result.is_some() {
+        // the general path's (stable) sort along A, then its hint
+        let key = |c: &Crossing| (c.a.arc, c.a.t);
+        let swap = key(&c1).partial_cmp(&key(&c0)) == Some(std::cmp::Ordering::Less);
+        *hint = if swap {
+            junction_hint(&c1, &c0)
+        } else {
+            junction_hint(&c0, &c1)
+        };
+    }
+    Ok(result)
 }
 
 /// The two-crossing lens of arcs `i` of A and `j` of B, when it is provably the whole overlap
@@ -390,6 +644,24 @@ fn overlap_with(
     use_lens: bool,
     lens_arcs: &mut LensArcs,
 ) -> Result<Option<ContactGeometry>, GeometryFailure> {
+    let mut hint = ArcHint::None;
+    let result = overlap_hinted(a, b, mask_a, mask_b, use_lens, &mut hint);
+    if let Some(l) = hint.lens() {
+        *lens_arcs = Some(l);
+    }
+    result
+}
+
+/// [`overlap_with`], setting `hint` to the lens arcs when the result is a lens, or to the
+/// crossings' arc pairs when it is a junction contact ([`ArcHint::Junction`]).
+fn overlap_hinted(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    mask_a: u64,
+    mask_b: u64,
+    use_lens: bool,
+    hint: &mut ArcHint,
+) -> Result<Option<ContactGeometry>, GeometryFailure> {
     use GeometryFailure::*;
     let mut cr: ArrayVec<Crossing, MAX_CROSS> = ArrayVec::new();
     let mut complete = true;
@@ -412,6 +684,20 @@ fn overlap_with(
     if !complete {
         return Err(TooManyCrossings);
     }
+    crossings_overlap(a, b, &mut cr, use_lens, hint)
+}
+
+/// The overlap of A and B from all the crossings of their outlines (`cr`, in the order the
+/// arc pairs were visited: A's arcs ascending, then B's), setting `hint` as
+/// [`overlap_hinted`] does.
+fn crossings_overlap(
+    a: &[WorldArc],
+    b: &[WorldArc],
+    cr: &mut ArrayVec<Crossing, MAX_CROSS>,
+    use_lens: bool,
+    hint: &mut ArcHint,
+) -> Result<Option<ContactGeometry>, GeometryFailure> {
+    use GeometryFailure::*;
     let n = cr.len();
     if n < 2 {
         return Ok(None);
@@ -420,9 +706,10 @@ fn overlap_with(
     if n == 2 && use_lens {
         if let Some(lens) = lens(a, b, &cr[0], &cr[1], scale) {
             if lens.is_some() {
-                *lens_arcs = u8::try_from(cr[0].a.arc)
+                *hint = u8::try_from(cr[0].a.arc)
                     .ok()
-                    .zip(u8::try_from(cr[0].b.arc).ok());
+                    .zip(u8::try_from(cr[0].b.arc).ok())
+                    .into();
             }
             return Ok(lens);
         }
@@ -492,7 +779,11 @@ fn overlap_with(
     if region.overflow {
         return Err(RegionOverflow);
     }
-    Ok(closed(&region, chord, normal, p1, at(1).a.p, m as u8))
+    let result = closed(&region, chord, normal, p1, at(1).a.p, m as u8);
+    if m == 2 && result.is_some() {
+        *hint = junction_hint(&cr[0], &cr[1]);
+    }
+    Ok(result)
 }
 
 /// The common overlap of two crossings on one pair of arcs, one entering B and one leaving
@@ -814,6 +1105,111 @@ mod tests {
         );
     }
 
+    /// The bits of every field of a result (so that −0.0 and +0.0 differ).
+    fn result_bits(
+        r: &Result<Option<ContactGeometry>, GeometryFailure>,
+    ) -> Result<Option<([u64; 11], u8)>, GeometryFailure> {
+        r.map(|o| {
+            o.map(|g| {
+                let v = [
+                    g.area, g.chord, g.normal.x, g.normal.y, g.point.x, g.point.y, g.depth, g.p1.x,
+                    g.p1.y, g.p2.x, g.p2.y,
+                ];
+                (v.map(f64::to_bits), g.crossings)
+            })
+        })
+    }
+
+    /// Junction contacts (two crossings on one arc or two adjacent arcs of each body, not one
+    /// arc pair) at the overlaps of packed grains away from the origin, at depths from 10⁻¹⁶
+    /// to 10⁻³ of the grain size: the full path gives them a junction hint, and whenever
+    /// [`certified_junction`] certifies one its result is the full path's bit for bit, with
+    /// the same hint for the next step; nearly all of those deeper than 10⁻⁷ of the size are
+    /// certified. Any hint — the right one, a junction hint of random arcs, out-of-range arcs
+    /// — gives `polyarc_polyarc_near_hints` the full path's result and hint bit for bit.
+    #[test]
+    fn junction_contacts_are_the_full_paths_bit_for_bit() {
+        let mut rnd = xorshift(0x5851_f42d_4c95_7f2d);
+        let sizes = [4e-3, 2e-3, 1e-3];
+        let origin = Vec2::new(0.0731, 0.1917);
+        let (mut junctions, mut certified, mut typical, mut typical_certified) = (0, 0, 0, 0);
+        let mut both_sides = 0;
+        for k in 0..20_000 {
+            let (ma, mb) = (sizes[k % 3], sizes[(k / 3) % 3]);
+            let (ta, mut tb) = (rnd() * 6.3, rnd() * 6.3);
+            let (a, ra) = placed(ma, origin, ta);
+            let exponent = -16.0 + 13.0 * rnd();
+            let depth = ma.min(mb) * 10f64.powf(exponent);
+            // the contact normal near a junction of A (every other pose: within about the
+            // overlap's angular width, ~√(depth / size)) or anywhere, and B turned so that a
+            // junction of its own faces A (one pose in three)
+            let width = 4.0 * 10f64.powf(exponent / 2.0);
+            let jitter = |x: f64| width * (x - 0.5);
+            let dir = if k % 2 == 0 {
+                let e = a[(rnd() * 4.0) as usize % 4].e;
+                e.y.atan2(e.x) + jitter(rnd())
+            } else {
+                rnd() * 6.3
+            };
+            let u = Vec2::new(dir.cos(), dir.sin());
+            if k % 3 == 0 {
+                let (b0, _) = placed(mb, Vec2::ZERO, tb);
+                let e = b0[(rnd() * 4.0) as usize % 4].e;
+                tb += (-u.y).atan2(-u.x) - e.y.atan2(e.x) + jitter(rnd());
+            }
+            let (b0, _) = placed(mb, Vec2::ZERO, tb);
+            let at = |arcs: &[WorldArc], n: Vec2| {
+                let w = arcs.iter().find(|w| w.contains(n)).unwrap();
+                w.c + n * w.r
+            };
+            let cb = at(&a, u) - at(&b0, -u) - u * depth;
+            let (b, rb) = placed(mb, cb, tb);
+            let mut hint = ArcHint::None;
+            let full = overlap_hinted(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut hint);
+            let plain = polyarc_polyarc_near_gap(&a, origin, ra, &b, cb, rb, true).0;
+            assert_eq!(result_bits(&full), result_bits(&plain), "pose {k}");
+            if let ArcHint::Junction(h) = hint {
+                junctions += 1;
+                both_sides += (h[0].0 != h[1].0 && h[0].1 != h[1].1) as usize;
+                typical += (exponent > -7.0) as usize;
+                let mut next = ArcHint::None;
+                if let Some(r) = certified_junction(&a, &b, h, &mut next) {
+                    certified += 1;
+                    typical_certified += (exponent > -7.0) as usize;
+                    assert_eq!(result_bits(&r), result_bits(&full), "pose {k}: certified");
+                    assert_eq!(next, hint, "pose {k}: the next hint");
+                }
+            }
+            // the right hint, random junction hints (some out of range), a lens hint
+            let mut r = || (rnd() * 5.0) as u8;
+            let hints = [
+                hint,
+                ArcHint::Junction([(r(), r()), (r(), r())]),
+                ArcHint::Junction([(r(), r()), (r(), r())]),
+                ArcHint::Lens(r(), r()),
+            ];
+            for h in hints {
+                let (got, _, next) =
+                    polyarc_polyarc_near_hints(&a, origin, ra, &b, cb, rb, true, h);
+                assert_eq!(
+                    result_bits(&got),
+                    result_bits(&plain),
+                    "pose {k}: hint {h:?}"
+                );
+                assert_eq!(next, hint, "pose {k}: next hint, given {h:?}");
+            }
+        }
+        assert!(
+            junctions > 5_000
+                && both_sides > 500
+                && typical > 2_000
+                && typical_certified * 10 > typical * 9,
+            "{junctions} junction contacts ({both_sides} across a junction of each body, \
+             {typical} at depths over 10⁻⁷ of the size), {certified} certified \
+             ({typical_certified} of those at depths over 10⁻⁷)"
+        );
+    }
+
     /// An arc by its circle and its range of outward normals (degrees, counter-clockwise).
     fn arc(c: Vec2, r: f64, from_deg: f64, to_deg: f64) -> WorldArc {
         let dir = |d: f64| Vec2::new(d.to_radians().cos(), d.to_radians().sin());
@@ -830,6 +1226,56 @@ mod tests {
             bc: (p + q) * 0.5,
             br: 0.5 * (q - p).norm() * (1.0 + 1e-9),
         }
+    }
+
+    /// A junction contact on hand-built arcs (not closed outlines): A's two tangent arcs meet
+    /// at the origin (normal +y), B's arc dips across the junction. Certified, it is the full
+    /// path's result; with a small cap of B poking through A's chain at the junction it is
+    /// turned down (the cap reaches the disc on the chord), and the hint still gives the full
+    /// path's (different) result; a deep contact whose chain on A turns by more than a right
+    /// angle is turned down too.
+    #[test]
+    fn junction_contacts_with_another_arc_inside_or_a_wide_turn_are_not_certified() {
+        let a = [
+            arc(Vec2::new(0.0, -1.0), 1.0, 60.0, 90.0),
+            arc(Vec2::new(0.0, -0.5), 0.5, 90.0, 120.0),
+        ];
+        let dip = arc(Vec2::new(0.0, 0.999), 1.0, 240.0, 300.0);
+        let cap = arc(Vec2::new(0.0, 0.0), 5e-4, 180.0, 360.0);
+        let hint_of = |a: &[WorldArc], b: &[WorldArc]| {
+            let mut hint = ArcHint::None;
+            let full = overlap_hinted(a, b, ALL_ARCS, ALL_ARCS, true, &mut hint);
+            (full, hint)
+        };
+        let b = [dip];
+        let (full, hint) = hint_of(&a, &b);
+        let ArcHint::Junction(h) = hint else {
+            panic!("not a junction contact: {hint:?}, {full:?}")
+        };
+        let mut next = ArcHint::None;
+        let certified = certified_junction(&a, &b, h, &mut next).expect("certified");
+        assert_eq!(result_bits(&certified), result_bits(&full));
+        assert!(matches!(full, Ok(Some(_))));
+        // the cap: more crossings, another overlap; the same hint is turned down
+        let b = [dip, cap];
+        let (full_cap, _) = hint_of(&a, &b);
+        assert_ne!(result_bits(&full_cap), result_bits(&full));
+        assert!(certified_junction(&a, &b, h, &mut next).is_none());
+        let (ca, cb) = (Vec2::new(0.0, -0.5), Vec2::new(0.0, 0.5));
+        let plain = polyarc_polyarc_near_gap(&a, ca, 0.6, &b, cb, 0.6, true).0;
+        let hinted = polyarc_polyarc_near_hints(&a, ca, 0.6, &b, cb, 0.6, true, hint);
+        assert_eq!(result_bits(&hinted.0), result_bits(&plain));
+        // a chain on A from about 49° to 166° (B dips to y = −0.5): a turn of 117°
+        let a = [
+            arc(Vec2::new(0.0, -1.0), 1.0, 0.0, 90.0),
+            arc(Vec2::new(0.0, -0.5), 0.5, 90.0, 180.0),
+        ];
+        let b = [arc(Vec2::new(0.0, 0.5), 1.0, 200.0, 340.0)];
+        let (full, hint) = hint_of(&a, &b);
+        let ArcHint::Junction(h) = hint else {
+            panic!("not a junction contact: {hint:?}, {full:?}")
+        };
+        assert!(certified_junction(&a, &b, h, &mut next).is_none());
     }
 
     /// A lens whose A piece is crossed by a third arc (a small cap of B poking through it):

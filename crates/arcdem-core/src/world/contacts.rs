@@ -8,7 +8,9 @@
 use super::World;
 use crate::contact::law::ContactLaw;
 use crate::math::Vec2;
-use crate::narrow_phase::{certified_lens_lanes, disc_disc, ContactGeometry, LensLane, LANES};
+use crate::narrow_phase::{
+    certified_lens_lanes, disc_disc, ArcHint, ContactGeometry, LensLane, LANES,
+};
 use arrayvec::ArrayVec;
 use rayon::prelude::*;
 
@@ -77,9 +79,10 @@ pub(crate) struct PairGap {
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct PairForce {
     pub(crate) active: bool,
-    /// The arc pair of the contact's two-crossing lens, if it is one: the first guess of the
-    /// next step (temporal coherence, [`crate::narrow_phase::polyarc_polyarc_near_hinted`]).
-    pub(crate) lens: crate::narrow_phase::LensArcs,
+    /// The arcs of the contact's two-crossing lens or junction contact, if it is one: the
+    /// first guess of the next step (temporal coherence,
+    /// [`crate::narrow_phase::polyarc_polyarc_near_hints`]).
+    pub(crate) hint: crate::narrow_phase::ArcHint,
     pub(crate) force: Vec2,
     pub(crate) torque: [f64; 2],
 }
@@ -199,11 +202,11 @@ fn prefetch_line(p: *const i8) {
 impl PairForce {
     /// The packed force of a pair's record (`lens` its lens arcs), zero when inactive.
     #[inline]
-    fn of(r: &ContactRecord, pa: Vec2, pb: Vec2, lens: crate::narrow_phase::LensArcs) -> Self {
+    fn of(r: &ContactRecord, pa: Vec2, pb: Vec2, hint: crate::narrow_phase::ArcHint) -> Self {
         if r.active {
             PairForce {
                 active: true,
-                lens,
+                hint,
                 force: r.force,
                 torque: [
                     (r.point - pa).cross(-r.force),
@@ -433,7 +436,7 @@ impl World {
                         continue;
                     };
                     let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
-                    *pf = PairForce::of(&r, xa, xb, None);
+                    *pf = PairForce::of(&r, xa, xb, ArcHint::None);
                     *rec = r;
                     *hist = h;
                     acc = merge_summaries(acc, (ratio, k, 0, usize::MAX));
@@ -484,7 +487,7 @@ impl World {
                         let ahead = ahead as usize;
                         let next = pairs[c * PAIR_CHUNK + ahead][1] as usize;
                         let f = &pfs[ahead];
-                        if !(f.active && f.lens.is_some()) {
+                        if !(f.active && matches!(f.hint, ArcHint::Lens(..))) {
                             self.prefetch_arcs(next);
                         }
                         self.prefetch_particle(next);
@@ -498,12 +501,12 @@ impl World {
                     // the lens hint is read only with `touching` (polyarc_polyarc_near_hinted)
                     let hints = super::dispatch::PairHints {
                         touching: pf.active && !exhaustive,
-                        lens: pf.lens,
+                        hint: pf.hint,
                     };
                     let (r, h, ratio, apart, lens) = match certified {
                         Some(g) => {
                             let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
-                            (r, h, ratio, 0.0, pf.lens)
+                            (r, h, ratio, 0.0, pf.hint)
                         }
                         None => self.pair_contact(a, b, *hist, law, disc_fast, hints),
                     };
@@ -578,7 +581,9 @@ impl World {
             if exhaustive {
                 continue;
             }
-            let Some((i, j)) = pf.lens else { continue };
+            let ArcHint::Lens(i, j) = pf.hint else {
+                continue;
+            };
             // the test of `pair_contact` before the narrow phase
             let rb = p.bounding[a] + p.bounding[b];
             if !pf.active || (p.pos[b] - p.pos[a]).norm2() >= rb * rb {

@@ -6,8 +6,8 @@ use super::contacts::{ContactRecord, WallContact};
 use super::World;
 use crate::contact::law::{ContactLaw, PairMotion};
 use crate::narrow_phase::{
-    disc_disc, disc_wall, polyarc_polyarc_near_hinted, polyarc_wall_checked, ContactGeometry,
-    LensArcs,
+    disc_disc, disc_wall, polyarc_polyarc_near_hints, polyarc_wall_checked, ArcHint,
+    ContactGeometry,
 };
 
 /// What a pair carries over from the last step to save work. The result changes only in the
@@ -17,15 +17,15 @@ use crate::narrow_phase::{
 pub(super) struct PairHints {
     /// The pair touched at the last step.
     pub(super) touching: bool,
-    /// The arc pair of its two-crossing lens then.
-    pub(super) lens: LensArcs,
+    /// The arcs of its two-crossing lens or junction contact then.
+    pub(super) hint: ArcHint,
 }
 
 impl World {
     /// One pair: geometry, relative motion, law (`hints`: what the pair carried over from the
     /// last step, see [`PairHints`]). Returns (record, new history, depth ratio, a lower bound
-    /// on the distance between the two bodies when they are apart, else 0, the arc pair of the
-    /// lens now).
+    /// on the distance between the two bodies when they are apart, else 0, the hint for the
+    /// next step: the arcs of the lens or junction contact now).
     pub(super) fn pair_contact<L: ContactLaw + ?Sized>(
         &self,
         a: usize,
@@ -34,10 +34,10 @@ impl World {
         law: &L,
         disc_fast: bool,
         hints: PairHints,
-    ) -> (ContactRecord, f64, f64, f64, LensArcs) {
+    ) -> (ContactRecord, f64, f64, f64, ArcHint) {
         let PairHints {
             touching,
-            lens: lens_hint,
+            hint: arc_hint,
         } = hints;
         let p = &self.particles;
         let d = p.pos[b] - p.pos[a];
@@ -48,10 +48,16 @@ impl World {
             // the gap bound lets the pass skip the pair until the particles have moved that
             // much (with 0 here, 3 000 of OVAL10K's 39 000 candidate pairs came back every
             // step: docs/performance.md, "Eighth round")
-            return (ContactRecord::default(), 0.0, 0.0, d2.sqrt() - rb, None);
+            return (
+                ContactRecord::default(),
+                0.0,
+                0.0,
+                d2.sqrt() - rb,
+                ArcHint::None,
+            );
         }
         let mut gap = 0.0;
-        let mut lens = None;
+        let mut next_hint = ArcHint::None;
         // a disc's bounding radius is its radius (`bounding` is copied from the shape); a
         // world of discs only never comes here (its pairs take `disc_pairs`)
         let both_discs = self.any_discs
@@ -60,7 +66,7 @@ impl World {
         let geom: Option<ContactGeometry> = if both_discs {
             disc_disc(p.pos[a], p.bounding[a], p.pos[b], p.bounding[b], !disc_fast)
         } else {
-            let (result, separation, arcs) = polyarc_polyarc_near_hinted(
+            let (result, separation, arcs) = polyarc_polyarc_near_hints(
                 self.arcs_of(a),
                 p.pos[a],
                 self.particles.bounding[a],
@@ -68,10 +74,10 @@ impl World {
                 p.pos[b],
                 self.particles.bounding[b],
                 touching,
-                lens_hint,
+                arc_hint,
             );
             gap = separation;
-            lens = arcs;
+            next_hint = arcs;
             match result {
                 Ok(g) => g,
                 Err(_) => {
@@ -80,15 +86,15 @@ impl World {
                         ..Default::default()
                     };
                     // no force this step; the spring is kept for the next
-                    return (lost, hist, 0.0, 0.0, None);
+                    return (lost, hist, 0.0, 0.0, ArcHint::None);
                 }
             }
         };
         let Some(g) = geom else {
-            return (ContactRecord::default(), 0.0, 0.0, gap, None);
+            return (ContactRecord::default(), 0.0, 0.0, gap, ArcHint::None);
         };
         let (rec, history, ratio) = self.contact_of(a, b, &g, hist, law);
-        (rec, history, ratio, 0.0, lens)
+        (rec, history, ratio, 0.0, next_hint)
     }
 
     /// A pair's contact from its geometry: the relative motion at the contact point, the law,
