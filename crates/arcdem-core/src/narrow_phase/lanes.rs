@@ -225,8 +225,10 @@ mod imp4 {
     #[derive(Clone, Copy, Debug)]
     pub(crate) struct F4(__m256d);
 
-    // SAFETY (every block below): this module is compiled only where the build enables AVX,
-    // and `check_cpu` (arcdem's main) refuses to start on a CPU without it
+    // SAFETY (every block below): this module is compiled only where the build enables AVX
+    // (`target_feature = "avx"`), which already lets the compiler emit AVX anywhere in the
+    // crate: a binary of such a build needs an AVX CPU whether or not these intrinsics are
+    // used (`check_cpu`, arcdem's main, refuses to start on a CPU without it)
     impl F4 {
         /// (built in registers: four scalar stores then one wide load would stall the load
         /// on store forwarding)

@@ -160,9 +160,9 @@ fn others_miss(arcs: [&[WorldArc]; LANES], own: [usize; LANES], m: VL, rho: FL) 
     all
 }
 
-/// `certified_lens` for two contacts: `Some(geometry)` for a lane whose lens this kernel
-/// certifies (the scalar path's result, bit for bit), `None` for a lane the caller must hand
-/// to the scalar path (docs above).
+/// `certified_lens` for [`LANES`] contacts at once: `Some(geometry)` for a lane whose lens
+/// this kernel certifies (the scalar path's result, bit for bit), `None` for a lane the caller
+/// must hand to the scalar path (docs above).
 pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> [Option<ContactGeometry>; LANES] {
     let z = FL::splat(0.0);
     // the lanes' arcs i and j (any arc where a hint is out of range: the lane fails)
@@ -296,12 +296,14 @@ mod tests {
     /// On packed-grain overlaps of the paper's three oval sizes (away from the origin, depths
     /// 10⁻⁷ to 10⁻³ of the size), with the lens arcs as the hint and, in one pose in four, a
     /// wrong hint (out of range in one of those in three), and in one pose in seven a disc as
-    /// B (one arc against four in the other lane; never certified), an odd number of poses
-    /// (the last pair of lanes is one pose twice): every lane the kernel answers is the scalar
+    /// B (one arc against four in the other lanes; never certified), a number of poses that is
+    /// not a multiple of the lanes (the last group repeats its last pose; run on four lanes in
+    /// the x86-64-v3 build and on two in the baseline build, `.ci/run`): every lane the kernel
+    /// answers is the scalar
     /// path's certified lens bit for bit, the kernel answers nearly every lane the scalar path
     /// certifies, and never one it does not.
     #[test]
-    fn two_lenses_at_a_time_are_the_scalar_lenses_bit_for_bit() {
+    fn lenses_in_lanes_are_the_scalar_lenses_bit_for_bit() {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut rnd = move || {
             seed ^= seed << 13;

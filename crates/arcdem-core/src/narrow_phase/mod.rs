@@ -17,7 +17,7 @@
 mod disc_wall;
 mod lanes;
 mod lens_lanes;
-pub mod polyarc_polyarc;
+mod polyarc_polyarc;
 mod polyarc_wall;
 mod region;
 

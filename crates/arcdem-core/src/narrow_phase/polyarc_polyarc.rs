@@ -156,13 +156,15 @@ pub type LensArcs = Option<(u8, u8)>;
 /// of an overlap that spans one arc junction of A, of B, or one of each
 /// ([`certified_junction`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum ArcHint {
     /// No hint: the full path.
     #[default]
     None,
     /// A lens on arc i of A and arc j of B.
     Lens(u8, u8),
-    /// The two crossings' arc pairs, in the full path's order of finding them.
+    /// The two crossings' arc pairs (A arc, B arc), in their order along A (the full path's
+    /// sort).
     Junction([(u8, u8); 2]),
 }
 
@@ -240,9 +242,10 @@ pub fn polyarc_polyarc_near_hints(
                 }
             }
             ArcHint::Junction(h) => {
+                // a contact only: the full path gives a pair found apart its gap bound
                 let mut found = ArcHint::None;
-                if let Some(result) = certified_junction(a, b, h, &mut found) {
-                    return (result, 0.0, found);
+                if let Some(Ok(Some(g))) = certified_junction(a, b, h, &mut found) {
+                    return (Ok(Some(g)), 0.0, found);
                 }
             }
             ArcHint::None => {}
@@ -312,10 +315,12 @@ pub(super) fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
 /// The hint of a two-crossing overlap that is not a lens on one arc pair: the crossings' arc
 /// pairs when they are on one arc or two adjacent arcs of each body ([`certified_junction`]
 /// takes nothing else), else none.
-fn junction_hint(c0: &Crossing, c1: &Crossing) -> ArcHint {
+fn junction_hint(c0: &Crossing, c1: &Crossing, na: usize, nb: usize) -> ArcHint {
     let arcs = |c: &Crossing| Some((u8::try_from(c.a.arc).ok()?, u8::try_from(c.b.arc).ok()?));
+    let near = |x: usize, y: usize, n: usize| x == y || (x + 1) % n == y || (y + 1) % n == x;
+    let adjacent = near(c0.a.arc, c1.a.arc, na) && near(c0.b.arc, c1.b.arc, nb);
     match (arcs(c0), arcs(c1)) {
-        (Some(p), Some(q)) if p != q => ArcHint::Junction([p, q]),
+        (Some(p), Some(q)) if p != q && adjacent => ArcHint::Junction([p, q]),
         _ => ArcHint::None,
     }
 }
@@ -351,7 +356,7 @@ fn misses_disc(w: &WorldArc, m: Vec2, rho: f64, cone: bool) -> bool {
 /// must be exactly two crossings, E entering B and X leaving it; A's outline from E forward
 /// to X must stay on E's arc or pass one junction into the next arc, and B's from X forward
 /// to E likewise; each of these two chains must turn by less than a right angle (its end
-/// normals u₀, u₁ with u₀ × u₁ ≥ 0 and u₀ · u₁ > 0), so that every point P of it sees the
+/// normals u₀, u₁ with u₀ × u₁ ≥ 0 and u₀ · u₁ > 10⁻⁹), so that every point P of it sees the
 /// chord EX at an angle ∠EPX ≥ π − (the turn) ≥ π/2, i.e. lies in the disc D on EX as
 /// diameter; the chord must be at least 10⁻⁴ of the largest radius; and every arc that is not
 /// involved must miss D (inflated as in [`certified_lens`]). Then the only points of ∂B on
@@ -487,9 +492,9 @@ fn junction_overlap(
         let key = |c: &Crossing| (c.a.arc, c.a.t);
         let swap = key(&c1).partial_cmp(&key(&c0)) == Some(std::cmp::Ordering::Less);
         *hint = if swap {
-            junction_hint(&c1, &c0)
+            junction_hint(&c1, &c0, a.len(), b.len())
         } else {
-            junction_hint(&c0, &c1)
+            junction_hint(&c0, &c1, a.len(), b.len())
         };
     }
     Ok(result)
@@ -563,23 +568,7 @@ fn certified_lens_with(
     // "Temporal coherence"). No root nor division; the test says "meets" for a relative
     // 10⁻¹² more than that (round-off of the products), and ρ's own margins cover the
     // round-off of the crossings, as before.
-    let misses = |w: &WorldArc| {
-        let d = m - w.c;
-        let d2 = d.norm2();
-        let (out, inn) = (w.r + rho, w.r - rho);
-        if (d2 > out * out) | ((inn > 0.0) & (d2 < inn * inn)) {
-            return true;
-        }
-        if !cone || !(d2 > 4.0 * rho * rho) || !(w.span < pi) {
-            return false;
-        }
-        let cos2 = (d2 - rho * rho) * (1.0 - 1e-12);
-        let near = |u: Vec2| {
-            let k = u.dot(d);
-            (k > 0.0) & (k * k >= cos2)
-        };
-        !(w.contains(d) | near(w.s) | near(w.e))
-    };
+    let misses = |w: &WorldArc| misses_disc(w, m, rho, cone);
     let others_a = a.iter().enumerate().all(|(k, w)| k == i || misses(w));
     let others_b = b.iter().enumerate().all(|(k, w)| k == j || misses(w));
     if !(others_a && others_b) {
@@ -781,7 +770,7 @@ fn crossings_overlap(
     }
     let result = closed(&region, chord, normal, p1, at(1).a.p, m as u8);
     if m == 2 && result.is_some() {
-        *hint = junction_hint(&cr[0], &cr[1]);
+        *hint = junction_hint(&cr[0], &cr[1], a.len(), b.len());
     }
     Ok(result)
 }
@@ -1133,7 +1122,7 @@ mod tests {
         let sizes = [4e-3, 2e-3, 1e-3];
         let origin = Vec2::new(0.0731, 0.1917);
         let (mut junctions, mut certified, mut typical, mut typical_certified) = (0, 0, 0, 0);
-        let mut both_sides = 0;
+        let (mut both_sides, mut b_only) = (0, 0);
         for k in 0..20_000 {
             let (ma, mb) = (sizes[k % 3], sizes[(k / 3) % 3]);
             let (ta, mut tb) = (rnd() * 6.3, rnd() * 6.3);
@@ -1166,11 +1155,12 @@ mod tests {
             let (b, rb) = placed(mb, cb, tb);
             let mut hint = ArcHint::None;
             let full = overlap_hinted(&a, &b, ALL_ARCS, ALL_ARCS, true, &mut hint);
-            let plain = polyarc_polyarc_near_gap(&a, origin, ra, &b, cb, rb, true).0;
+            let (plain, plain_gap) = polyarc_polyarc_near_gap(&a, origin, ra, &b, cb, rb, true);
             assert_eq!(result_bits(&full), result_bits(&plain), "pose {k}");
             if let ArcHint::Junction(h) = hint {
                 junctions += 1;
                 both_sides += (h[0].0 != h[1].0 && h[0].1 != h[1].1) as usize;
+                b_only += (h[0].0 == h[1].0) as usize;
                 typical += (exponent > -7.0) as usize;
                 let mut next = ArcHint::None;
                 if let Some(r) = certified_junction(&a, &b, h, &mut next) {
@@ -1189,8 +1179,13 @@ mod tests {
                 ArcHint::Lens(r(), r()),
             ];
             for h in hints {
-                let (got, _, next) =
+                let (got, gap, next) =
                     polyarc_polyarc_near_hints(&a, origin, ra, &b, cb, rb, true, h);
+                assert_eq!(
+                    gap.to_bits(),
+                    plain_gap.to_bits(),
+                    "pose {k}: gap, hint {h:?}"
+                );
                 assert_eq!(
                     result_bits(&got),
                     result_bits(&plain),
@@ -1202,11 +1197,12 @@ mod tests {
         assert!(
             junctions > 5_000
                 && both_sides > 500
+                && b_only > 1_000
                 && typical > 2_000
                 && typical_certified * 10 > typical * 9,
             "{junctions} junction contacts ({both_sides} across a junction of each body, \
-             {typical} at depths over 10⁻⁷ of the size), {certified} certified \
-             ({typical_certified} of those at depths over 10⁻⁷)"
+             {b_only} of B only, {typical} at depths over 10⁻⁷ of the size), {certified} \
+             certified ({typical_certified} of those at depths over 10⁻⁷)"
         );
     }
 

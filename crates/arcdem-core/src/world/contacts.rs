@@ -155,8 +155,8 @@ pub struct WallForce {
     pub force: Vec2,
 }
 
-/// How many pairs (or queued lenses) ahead the pair pass asks for the second particle's world
-/// arcs and per-particle arrays (the first few lenses of each chunk go without).
+/// How many evaluated pairs (or queued lenses) ahead the pair pass asks for the second
+/// particle's world arcs and per-particle arrays (the first few of each chunk go without).
 const PREFETCH_AHEAD: usize = 4;
 
 /// Pairs per work item of the pair pass (a plain loop each; never changes results).
@@ -200,7 +200,8 @@ fn prefetch_line(p: *const i8) {
 }
 
 impl PairForce {
-    /// The packed force of a pair's record (`lens` its lens arcs), zero when inactive.
+    /// The packed force of a pair's record (`hint` its lens or junction arcs for the next
+    /// step), zero when inactive.
     #[inline]
     fn of(r: &ContactRecord, pa: Vec2, pb: Vec2, hint: crate::narrow_phase::ArcHint) -> Self {
         if r.active {
@@ -224,9 +225,10 @@ impl World {
     /// arcs of the pairs' second particles are read out of order (the arcs of OVAL10K's
     /// 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2); how much the hint still gains is
     /// not measured since the step was found to be bound by its instructions
-    /// (docs/performance.md, "Ninth round"). Called for every
-    /// pair: the addresses are computed without bounds checks (a prefetch of any address is
-    /// harmless, and `wrapping_add` computes one without touching memory).
+    /// (docs/performance.md, "Ninth round"). Called for the pairs the pass evaluates whose
+    /// arcs the lens kernel has not read (and for the kernel's own lanes a few ahead): the
+    /// addresses are computed without bounds checks (a prefetch of any address is harmless,
+    /// and `wrapping_add` computes one without touching memory).
     #[inline]
     fn prefetch_arcs(&self, i: usize) {
         #[cfg(target_arch = "x86_64")]
@@ -448,7 +450,7 @@ impl World {
 
     /// The pair pass of a world with polyarcs: skips the pairs still provably apart
     /// ([`PairGap`]), hands each pair its hints from the last step, and records its gap bound
-    /// and lens for the next.
+    /// and its lens or junction hint for the next.
     fn polyarc_pairs<L: ContactLaw + ?Sized>(
         &self,
         law: &L,
@@ -482,7 +484,9 @@ impl World {
                     let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
                     // what the pair evaluated a few places ahead will read of its second
                     // particle: its arcs only when `certified_lenses` has not read them (a
-                    // touching pair with a lens hint went through the kernel)
+                    // touching pair with a lens hint went through the kernel; when exhaustive
+                    // none did, and such a pair's arcs go without: a checking mode, where
+                    // testing `exhaustive` here cost 0.2 M instructions a step elsewhere)
                     if let Some(&ahead) = evaluate.get(e + PREFETCH_AHEAD) {
                         let ahead = ahead as usize;
                         let next = pairs[c * PAIR_CHUNK + ahead][1] as usize;
@@ -498,12 +502,12 @@ impl World {
                     // the lens certified in lanes, if this pair's was: what
                     // `pair_contact` would find (see `certified_lenses`)
                     let certified = lenses.next_if(|l| l.0 as usize == off).map(|l| l.1);
-                    // the lens hint is read only with `touching` (polyarc_polyarc_near_hinted)
+                    // the hint is read only with `touching` (polyarc_polyarc_near_hints)
                     let hints = super::dispatch::PairHints {
                         touching: pf.active && !exhaustive,
                         hint: pf.hint,
                     };
-                    let (r, h, ratio, apart, lens) = match certified {
+                    let (r, h, ratio, apart, next_hint) = match certified {
                         Some(g) => {
                             let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
                             (r, h, ratio, 0.0, pf.hint)
@@ -529,7 +533,7 @@ impl World {
                     };
                     let failed = r.failed;
                     let pos = &self.particles.pos;
-                    *pf = PairForce::of(&r, pos[a], pos[b], lens);
+                    *pf = PairForce::of(&r, pos[a], pos[b], next_hint);
                     *rec = r;
                     *hist = h;
                     // `merge_summaries(acc, (ratio, k, failed, k or none))`, spelt out
@@ -553,7 +557,7 @@ impl World {
     /// And of those, the lenses that the lane kernel certifies
     /// ([`crate::narrow_phase::certified_lens_lanes`], docs/performance.md "Two lenses at a
     /// time"): (offset, geometry), in slot order. A pair is tried when the pair pass would hand
-    /// it to [`crate::narrow_phase::polyarc_polyarc_near_hinted`] with `touching` and a lens
+    /// it to [`crate::narrow_phase::polyarc_polyarc_near_hints`] with `touching` and a lens
     /// hint — bounding circles overlapping, touching at the last step, a hint, not exhaustive —
     /// where that function's certified lens is exactly this geometry; the pairs not listed
     /// take the scalar path as before.
