@@ -12,8 +12,9 @@
 #
 # Each binary runs twice, N + 1 steps and 1 step (no warm-up), and the difference is divided by
 # N: the steady steps only (the first step of a loaded pack builds the neighbour list and finds
-# the lens hints without any). Prints per binary: instructions per step (M), the initial and
-# final state hashes (equal initial hashes: the same pack; equal final hashes: the same bits),
+# the lens and junction hints without any). Prints per binary: instructions per step (M), the
+# initial and final state hashes (equal initial hashes: the same pack; equal final hashes: the
+# same bits),
 # and, with --top K, the K arcdem_core functions with the most inclusive instructions per step.
 # Needs valgrind (Debian package `valgrind`); OVAL10K takes ≈ 1.5 s of host time per simulated
 # step plus ≈ 20 s of set-up per run, so the default 20 steps take about a minute per binary

@@ -1462,9 +1462,10 @@ fn bench_prints_json() {
     assert!(o["particles"].as_u64().unwrap() > 10_000);
     let zo = o["contacts_per_particle"].as_f64().unwrap();
     assert!((2.0..4.0).contains(&zo), "oval contacts per particle {zo}");
-    // the final state's hash, pinned: OVAL10K after 1 + 5 steps (the lens hints, which a
-    // saved state does not carry, are found at the first step and used from the second, so
-    // the lane lens kernel has run), as the code of e427041 (before that kernel) gave it;
+    // the final state's hash, pinned: OVAL10K after 1 + 5 steps (the lens and junction hints,
+    // which a saved state does not carry, are found at the first step and used from the
+    // second, so the lane lens kernel has run), as the code of e427041 (before that kernel)
+    // gave it;
     // and the same on two threads
     let hash = o["state_hash"].as_str().unwrap();
     assert_eq!(
@@ -1522,8 +1523,8 @@ fn bench_saves_a_pack_that_from_reads() {
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["particles"], 1146);
     // saved after 3 steps and run 2 more: the bits of 5 steps straight through (the saved
-    // world carries its springs, walls and servos; the lens hints it does not carry change no
-    // bit)
+    // world carries its springs, walls and servos; the lens and junction hints it does not
+    // carry change no bit)
     let straight = bench_json("oval1k", 5, 0);
     assert_eq!(
         v["state_hash"], straight["state_hash"],

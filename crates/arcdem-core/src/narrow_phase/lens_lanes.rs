@@ -38,7 +38,7 @@ pub(crate) struct LensLane<'a> {
 
 /// One arc of each lane, as lanes.
 #[derive(Clone, Copy)]
-struct Arc2 {
+struct ArcL {
     c: VL,
     r: FL,
     ir: FL,
@@ -46,10 +46,10 @@ struct Arc2 {
     e: VL,
 }
 
-impl Arc2 {
+impl ArcL {
     #[inline(always)]
-    fn new(w: [&WorldArc; LANES]) -> Arc2 {
-        Arc2 {
+    fn new(w: [&WorldArc; LANES]) -> ArcL {
+        ArcL {
             c: VL::from_lanes(from_fn(|l| w[l].c)),
             r: FL::from_lanes(from_fn(|l| w[l].r)),
             ir: FL::from_lanes(from_fn(|l| w[l].ir)),
@@ -71,7 +71,7 @@ impl Arc2 {
 /// lanes on the series branch with a nonzero angle). `span_ok`: the lanes whose arc spans at
 /// least 0.62 rad.
 #[inline(always)]
-fn series_segment(arc: &Arc2, span_ok: M2, u0: VL, u1: VL, d: VL, origin: VL) -> Piece {
+fn series_segment(arc: &ArcL, span_ok: M2, u0: VL, u1: VL, d: VL, origin: VL) -> Piece {
     let z = FL::splat(0.0);
     let (cr, dt) = (u0.cross(u1), u0.dot(u1));
     let sin_half = FL::splat(0.5) * (u1 - u0).norm();
@@ -123,12 +123,12 @@ const FILL: WorldArc = WorldArc {
 /// after it; [`FILL`] past a lane's last), the lanes whose arc spans less than π, and the
 /// lanes that have such an arc.
 #[inline(always)]
-fn other_arc_k(lanes: [&[WorldArc]; LANES], own: [usize; LANES], k: usize) -> (Arc2, M2, M2) {
+fn other_arc_k(lanes: [&[WorldArc]; LANES], own: [usize; LANES], k: usize) -> (ArcL, M2, M2) {
     let index: [usize; LANES] = from_fn(|l| k + (k >= own[l]) as usize);
     let w: [&WorldArc; LANES] = from_fn(|l| lanes[l].get(index[l]).unwrap_or(&FILL));
     let present = mask_of(from_fn(|l| index[l] < lanes[l].len()));
     let minor = FL::from_lanes(from_fn(|l| w[l].span)).lt(FL::splat(PI));
-    (Arc2::new(w), minor, present)
+    (ArcL::new(w), minor, present)
 }
 
 /// The lanes where every arc of `arcs` but the lens's own (`own`) misses the disc D (centre
@@ -176,7 +176,7 @@ pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> [Option<ContactGeome
     let wide = |w: &WorldArc| w.span >= 0.62;
     let span_a = mask_of(from_fn(|k| wide(ai[k])));
     let span_b = mask_of(from_fn(|k| wide(bj[k])));
-    let (ai, bj) = (Arc2::new(ai), Arc2::new(bj));
+    let (ai, bj) = (ArcL::new(ai), ArcL::new(bj));
 
     // arc_arc_crossings(ai, bj): the two circles' crossings, both on both arcs
     let d = bj.c - ai.c;
@@ -398,7 +398,7 @@ mod tests {
                 match (got[k], certified) {
                     (Some(g), Some(c)) => {
                         both += 1;
-                        assert_eq!(bits(&g), bits(&c), "lane {k} of pose pair {lanes}");
+                        assert_eq!(bits(&g), bits(&c), "lane {k} of pose group {lanes}");
                         assert_eq!(Ok(Some(g)), scalar);
                     }
                     (Some(g), None) => {

@@ -242,7 +242,8 @@ pub fn polyarc_polyarc_near_hints(
                 }
             }
             ArcHint::Junction(h) => {
-                // a contact only: the full path gives a pair found apart its gap bound
+                // a contact only: a zero-area or failed result takes the full path (for its
+                // gap bound and hint)
                 let mut found = ArcHint::None;
                 if let Some(Ok(Some(g))) = certified_junction(a, b, h, &mut found) {
                     return (Ok(Some(g)), 0.0, found);
@@ -1115,7 +1116,8 @@ mod tests {
     /// [`certified_junction`] certifies one its result is the full path's bit for bit, with
     /// the same hint for the next step; nearly all of those deeper than 10⁻⁷ of the size are
     /// certified. Any hint — the right one, a junction hint of random arcs, out-of-range arcs
-    /// — gives `polyarc_polyarc_near_hints` the full path's result and hint bit for bit.
+    /// — gives `polyarc_polyarc_near_hints` the full path's result, next hint and gap bound
+    /// bit for bit.
     #[test]
     fn junction_contacts_are_the_full_paths_bit_for_bit() {
         let mut rnd = xorshift(0x5851_f42d_4c95_7f2d);

@@ -556,7 +556,7 @@ impl World {
     /// record, spring and packed force cleared when the gap was found: no contact, no spring).
     /// And of those, the lenses that the lane kernel certifies
     /// ([`crate::narrow_phase::certified_lens_lanes`], docs/performance.md "Two lenses at a
-    /// time"): (offset, geometry), in slot order. A pair is tried when the pair pass would hand
+    /// time" and "Tenth round"): (offset, geometry), in slot order. A pair is tried when the pair pass would hand
     /// it to [`crate::narrow_phase::polyarc_polyarc_near_hints`] with `touching` and a lens
     /// hint — bounding circles overlapping, touching at the last step, a hint, not exhaustive —
     /// where that function's certified lens is exactly this geometry; the pairs not listed
