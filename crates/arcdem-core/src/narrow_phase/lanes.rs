@@ -19,8 +19,10 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// A lane mask: bit l set when the condition holds in lane l.
 pub(crate) type M2 = u8;
 
-/// The mask of two per-lane conditions (bit 0: lane 0, bit 1: lane 1).
+/// The mask of two per-lane conditions (bit 0: lane 0, bit 1: lane 1). Used by the portable
+/// two lanes' comparisons and the tests; the kernel builds its masks with [`mask_of`].
 #[inline(always)]
+#[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
 pub(crate) fn mask(lane0: bool, lane1: bool) -> M2 {
     lane0 as u8 | (lane1 as u8) << 1
 }
