@@ -321,6 +321,19 @@ pub(crate) use self::{F2 as FL, V2 as VL};
 #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
 pub(crate) const LANES: usize = 2;
 
+/// The operator trait `$tr` of lane type `$F` as its lane operation `$f`.
+macro_rules! binop {
+    ($F:ident, $tr:ident, $f:ident) => {
+        impl $tr for $F {
+            type Output = $F;
+            #[inline(always)]
+            fn $f(self, o: $F) -> $F {
+                $F::$f(self, o)
+            }
+        }
+    };
+}
+
 /// What every lane type has beyond its register operations: selection, `f64::max`/`min`,
 /// the operators, and its 2D vector type with [`Vec2`]'s operations in their operation order.
 macro_rules! lanes_common {
@@ -340,34 +353,10 @@ macro_rules! lanes_common {
             }
         }
 
-        impl Add for $F {
-            type Output = $F;
-            #[inline(always)]
-            fn add(self, o: $F) -> $F {
-                $F::add(self, o)
-            }
-        }
-        impl Sub for $F {
-            type Output = $F;
-            #[inline(always)]
-            fn sub(self, o: $F) -> $F {
-                $F::sub(self, o)
-            }
-        }
-        impl Mul for $F {
-            type Output = $F;
-            #[inline(always)]
-            fn mul(self, o: $F) -> $F {
-                $F::mul(self, o)
-            }
-        }
-        impl Div for $F {
-            type Output = $F;
-            #[inline(always)]
-            fn div(self, o: $F) -> $F {
-                $F::div(self, o)
-            }
-        }
+        binop!($F, Add, add);
+        binop!($F, Sub, sub);
+        binop!($F, Mul, mul);
+        binop!($F, Div, div);
         impl Neg for $F {
             type Output = $F;
             #[inline(always)]

@@ -318,12 +318,18 @@ pub(super) fn largest_radius(a: &[WorldArc], b: &[WorldArc]) -> f64 {
 /// takes nothing else), else none.
 fn junction_hint(c0: &Crossing, c1: &Crossing, na: usize, nb: usize) -> ArcHint {
     let arcs = |c: &Crossing| Some((u8::try_from(c.a.arc).ok()?, u8::try_from(c.b.arc).ok()?));
-    let near = |x: usize, y: usize, n: usize| x == y || (x + 1) % n == y || (y + 1) % n == x;
-    let adjacent = near(c0.a.arc, c1.a.arc, na) && near(c0.b.arc, c1.b.arc, nb);
+    let adjacent =
+        same_or_adjacent(c0.a.arc, c1.a.arc, na) && same_or_adjacent(c0.b.arc, c1.b.arc, nb);
     match (arcs(c0), arcs(c1)) {
         (Some(p), Some(q)) if p != q && adjacent => ArcHint::Junction([p, q]),
         _ => ArcHint::None,
     }
+}
+
+/// Whether arcs `x` and `y` of a body of `n` arcs are one arc or neighbours along its outline.
+#[inline]
+fn same_or_adjacent(x: usize, y: usize, n: usize) -> bool {
+    x == y || (x + 1) % n == y || (y + 1) % n == x
 }
 
 /// Whether arc `w` misses the disc D (centre `m`, radius `rho`): its circle does, or (with
@@ -382,12 +388,12 @@ fn certified_junction(
     }
     // the involved arcs of each body, ascending: one, or two adjacent ones
     let involved = |x: usize, y: usize, n: usize| -> Option<ArrayVec<usize, 2>> {
+        if !same_or_adjacent(x, y, n) {
+            return None;
+        }
         let mut v = ArrayVec::new();
         v.push(x.min(y));
         if x != y {
-            if (x + 1) % n != y && (y + 1) % n != x {
-                return None;
-            }
             v.push(x.max(y));
         }
         Some(v)
