@@ -40,7 +40,8 @@ fi
 if ! [[ $steps =~ ^[1-9][0-9]*$ ]]; then echo "$0: --steps must be a positive integer, got '$steps'" >&2; exit 2; fi
 if ! [[ $top =~ ^[0-9]+$ ]]; then echo "$0: --top must be an integer, got '$top'" >&2; exit 2; fi
 command -v valgrind > /dev/null || { echo "$0: valgrind not found (apt install valgrind)" >&2; exit 2; }
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+# KEEP=DIR keeps the callgrind outputs (DIR/K-long.out, DIR/K-short.out for the K-th binary)
+if [[ -n ${KEEP:-} ]]; then mkdir -p "$KEEP"; tmp=$KEEP; else tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT; fi
 count() { # name binary steps: one callgrind run, collecting inside World::step only
   valgrind --tool=callgrind --toggle-collect='arcdem_core::world::World::step' \
     --callgrind-out-file="$tmp/$1.out" "$2" bench --workload "$wl" --threads 1 \

@@ -25,8 +25,10 @@ use std::array::from_fn;
 use std::f64::consts::PI;
 
 /// One contact: the two bodies' world arcs, the arc pair (i of A, j of B) of its lens at
-/// the last step, and the largest arc radius of the two bodies (`largest_radius(a, b)`, which
-/// the caller has per shape: [`crate::shape::Polyarc::largest_arc_radius`]).
+/// the last step, the largest arc radius of the two bodies (`largest_radius(a, b)`, which
+/// the caller has per shape: [`crate::shape::Polyarc::largest_arc_radius`]), the sum of the
+/// two particles' motion bounds now (`World::motion`), and the clearance kept for this arc
+/// pair ([`LensClear::default`] for none).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LensLane<'a> {
     pub a: &'a [WorldArc],
@@ -34,6 +36,23 @@ pub(crate) struct LensLane<'a> {
     pub i: usize,
     pub j: usize,
     pub scale: f64,
+    pub moved: f64,
+    pub clear: LensClear,
+}
+
+/// A disc that the arcs of a lens contact's two bodies other than its own two (i of A, j of
+/// B) were all farther from than `radius` when the sum of the particles' motion bounds was
+/// `motion` (docs/theory.md §1.4, "Kept clearances"). As long as the lens's disc D (centre m,
+/// radius ρ) satisfies |m − centre| + ρ + (motion bound now − `motion`) < `radius` (with a
+/// margin), every other arc still misses D: no point of either body has moved farther than
+/// the growth of the motion bound, so an arc point in D now was in this disc then. Valid only
+/// for the arc pair it was found for: the caller drops it whenever the pair is evaluated any
+/// other way. The default (radius 0) holds nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct LensClear {
+    pub centre: Vec2,
+    pub radius: f64,
+    pub motion: f64,
 }
 
 /// One arc of each lane, as lanes.
@@ -137,15 +156,33 @@ fn other_arc_k(lanes: [&[WorldArc]; LANES], own: [usize; LANES], k: usize) -> (A
 /// visiting every arc with the lens's own masked out, as the conjunction does not depend on
 /// the order. A lane whose `own` is out of range has failed already (the caller's `ok`), so
 /// the arc it leaves out does not matter.
+///
+/// And each lane's clearance: a lower bound on the distance from `m` to every other arc
+/// (+∞ for none; docs/theory.md §1.4, "Kept clearances"). The distance from a point to an
+/// arc is the distance to its circle, | |d| − r | with d the point less the centre, when d
+/// lies in the arc's range of directions, else the distance to the nearer end (the distance
+/// to the circle's points grows with the angle from d, up to π); for an arc of span ≥ π the
+/// distance to the circle alone, which is never more.
 #[inline(always)]
-fn others_miss(arcs: [&[WorldArc]; LANES], own: [usize; LANES], m: VL, rho: FL) -> M2 {
+fn others_miss(arcs: [&[WorldArc]; LANES], own: [usize; LANES], m: VL, rho: FL) -> (M2, FL) {
     let z = FL::splat(0.0);
     let n = arcs.iter().map(|a| a.len()).max().unwrap_or(0);
     let mut all = all_lanes(LANES);
+    let mut clear2 = FL::splat(f64::INFINITY);
     for k in 0..n.saturating_sub(1) {
         let (w, minor, counted) = other_arc_k(arcs, own, k);
         let d = m - w.c;
         let d2 = d.norm2();
+        let to_circle = d2.sqrt() - w.r;
+        let (end_s, end_e) = (
+            (m - (w.c + w.s.scale(w.r))).norm2(),
+            (m - (w.c + w.e.scale(w.r))).norm2(),
+        );
+        let to_ends = FL::select(end_s.lt(end_e), end_s, end_e);
+        let by_ends = minor & !w.contains(d);
+        let k2 = FL::select(by_ends, to_ends, to_circle * to_circle);
+        // the smaller, and a NaN once seen stays (k2 ≥ 0 unless NaN): it keeps nothing
+        clear2 = FL::select(counted & (k2.lt(clear2) | !k2.ge(z)), k2, clear2);
         let (out, inn) = (w.r + rho, w.r - rho);
         let circle = d2.gt(out * out) | (inn.gt(z) & d2.lt(inn * inn));
         let gate = d2.gt(FL::splat(4.0) * rho * rho) & minor;
@@ -157,13 +194,22 @@ fn others_miss(arcs: [&[WorldArc]; LANES], own: [usize; LANES], m: VL, rho: FL) 
         let cone = gate & !(w.contains(d) | near(w.s) | near(w.e));
         all &= !counted | circle | cone;
     }
-    all
+    (all, clear2.sqrt())
 }
+
+/// The lanes' certified lenses and their new clearances.
+pub(crate) type LensAnswers = (
+    [Option<ContactGeometry>; LANES],
+    [Option<LensClear>; LANES],
+);
 
 /// `certified_lens` for [`LANES`] contacts at once: `Some(geometry)` for a lane whose lens
 /// this kernel certifies (the scalar path's result, bit for bit), `None` for a lane the caller
-/// must hand to the scalar path (docs above).
-pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> [Option<ContactGeometry>; LANES] {
+/// must hand to the scalar path (docs above). A lane whose kept clearance
+/// ([`LensLane::clear`]) still holds skips the test of the other arcs; one whose test ran and
+/// passed comes back with a new clearance to keep (`Some` in the second array), a lane that
+/// kept its own or failed with `None`.
+pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> LensAnswers {
     let z = FL::splat(0.0);
     // the lanes' arcs i and j (any arc where a hint is out of range: the lane fails)
     let ai: [Option<&WorldArc>; LANES] = from_fn(|k| l[k].a.get(l[k].i));
@@ -212,10 +258,37 @@ pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> [Option<ContactGeome
     let m = (p_p + p_m).scale(FL::splat(0.5));
     let rho = FL::splat(0.5) * chord * FL::splat(1.0 + 1e-6) + FL::splat(1e-8) * scale;
     if ok == 0 {
-        return [None; LANES];
+        return ([None; LANES], [None; LANES]);
     }
-    ok &= others_miss(from_fn(|k| l[k].a), from_fn(|k| l[k].i), m, rho);
-    ok &= others_miss(from_fn(|k| l[k].b), from_fn(|k| l[k].j), m, rho);
+    // the kept clearance, grown by the motion since, with a relative 10⁻⁶ and 10⁻⁹ of the
+    // largest radius to spare for round-off (a NaN anywhere keeps nothing)
+    let kept_centre = VL::from_lanes(from_fn(|k| l[k].clear.centre));
+    let kept_radius = FL::from_lanes(from_fn(|k| l[k].clear.radius));
+    let since = FL::from_lanes(from_fn(|k| l[k].moved - l[k].clear.motion));
+    let reach = ((m - kept_centre).norm() + rho + since) * FL::splat(1.0 + 1e-6)
+        + FL::splat(1e-9) * scale;
+    let kept = reach.lt(kept_radius);
+    let test = ok & !kept;
+    let mut clears = [None; LANES];
+    if test != 0 {
+        let (miss_a, clear_a) = others_miss(from_fn(|k| l[k].a), from_fn(|k| l[k].i), m, rho);
+        let (miss_b, clear_b) = others_miss(from_fn(|k| l[k].b), from_fn(|k| l[k].j), m, rho);
+        let passed = test & miss_a & miss_b;
+        ok &= kept | passed;
+        // shrunk by a relative 10⁻⁶ and 10⁻⁹ of the largest radius against round-off
+        let nearer = FL::select(clear_a.lt(clear_b) | !clear_a.ge(z), clear_a, clear_b);
+        let radius = (nearer * FL::splat(1.0 - 1e-6) - FL::splat(1e-9) * scale).lanes();
+        let centre = m.lanes();
+        for (k, c) in clears.iter_mut().enumerate() {
+            if passed & (1 << k) != 0 {
+                *c = Some(LensClear {
+                    centre: centre[k],
+                    radius: radius[k],
+                    motion: l[k].moved,
+                });
+            }
+        }
+    }
 
     // lens: one crossing entering B, one leaving, both pieces forward
     ok &= enter_p ^ enter_m;
@@ -274,7 +347,8 @@ pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> [Option<ContactGeome
             crossings: 2,
         })
     };
-    from_fn(lane)
+    let clears = from_fn(|k| clears[k].filter(|_| ok & (1 << k) != 0));
+    (from_fn(lane), clears)
 }
 
 #[cfg(test)]
@@ -381,10 +455,12 @@ mod tests {
                     i: x.5 .0,
                     j: x.5 .1,
                     scale: x.6,
+                    moved: 0.0,
+                    clear: LensClear::default(),
                 }
             }
             // a short last chunk repeats its last pose
-            let got = certified_lens_lanes(from_fn(|k| lane(&w[k.min(w.len() - 1)])));
+            let (got, _) = certified_lens_lanes(from_fn(|k| lane(&w[k.min(w.len() - 1)])));
             for (k, x) in w.iter().enumerate() {
                 lanes += 1;
                 let hint = Some((x.5 .0 as u8, x.5 .1 as u8));
@@ -413,5 +489,288 @@ mod tests {
             scalar_certified > lanes / 2 && both * 100 > scalar_certified * 97,
             "{lanes} lanes, {scalar_certified} certified by the scalar path, {both} by the kernel"
         );
+    }
+    /// Kept clearances (docs/theory.md §1.4, "Kept clearances"), on pairs of poses of the
+    /// paper's three oval sizes: a lens certified at a first pose, with its new clearance, then
+    /// B moved (translated by up to 0.4 mm, mostly along the contact, and turned by up to
+    /// 0.1 rad; log-uniform from 10⁻⁹ of that) with its motion bound, and tried again with
+    /// the lens arcs and that clearance. At the first pose, every point of every other arc
+    /// (sampled) lies at least the clearance from its centre, and the clearance is nearly the
+    /// distance found by sampling; at the second, every lens the kernel answers is the full
+    /// path's result bit for bit, thousands on a kept clearance and dozens on a refused one
+    /// that the test of the other arcs then decided, and among the refused hundreds where the
+    /// full path finds no such lens (B's junction or another arc came in).
+    #[test]
+    fn kept_clearances_are_safe_and_used() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+            .iter()
+            .map(|&a| {
+                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+                    .unwrap()
+                    .polyarc()
+                    .unwrap()
+            })
+            .collect();
+        let place = |k: usize, pos: Vec2, t: f64| {
+            let mut out = Vec::new();
+            WorldArc::place(&shapes[k], pos, t.cos(), t.sin(), &mut out);
+            out
+        };
+        let at = |arcs: &[WorldArc], n: Vec2| {
+            let w = arcs.iter().find(|w| w.contains(n)).unwrap();
+            w.c + n * w.r
+        };
+        // the distance from `m` to the arcs of `arcs` but `own`, by sampling each arc
+        let sampled = |arcs: &[WorldArc], own: usize, m: Vec2| {
+            let mut near = f64::INFINITY;
+            for (k, w) in arcs.iter().enumerate().filter(|x| x.0 != own) {
+                let t0 = w.s.y.atan2(w.s.x);
+                for q in 0..=400 {
+                    let t = t0 + w.span * q as f64 / 400.0;
+                    near = near.min((w.c + Vec2::new(t.cos(), t.sin()) * w.r - m).norm());
+                }
+                let _ = k;
+            }
+            near
+        };
+        let origin = Vec2::new(0.1037, 0.2113);
+        let (mut first, mut kept, mut refused, mut refused_other) = (0, 0, 0, 0);
+        let (mut tight, mut cleared) = (0, 0);
+        for n in 0..8_000 {
+            let (ka, kb) = (n % 3, (n / 3) % 3);
+            let (ta, tb, dir) = (rnd() * 6.3, rnd() * 6.3, rnd() * 6.3);
+            let u = Vec2::new(dir.cos(), dir.sin());
+            let a = place(ka, origin, ta);
+            let b0 = place(kb, Vec2::ZERO, tb);
+            let size = 2e-3 * f64::min([1.0, 0.5, 0.25][kb], [1.0, 0.5, 0.25][ka]);
+            let depth = size * 10f64.powf(-6.0 + 3.0 * rnd());
+            let cb = at(&a, u) - at(&b0, -u) - u * depth;
+            let b = place(kb, cb, tb);
+            let (ra, rb) = (shapes[ka].bounding_radius(), shapes[kb].bounding_radius());
+            let (_, _, found) = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, None);
+            let Some((i, j)) = found else { continue };
+            let (i, j) = (i as usize, j as usize);
+            let scale = largest_radius(&a, &b);
+            fn lane<'x>(
+                (a, b): (&'x [WorldArc], &'x [WorldArc]),
+                (i, j, scale): (usize, usize, f64),
+                moved: f64,
+                clear: LensClear,
+            ) -> LensLane<'x> {
+                LensLane {
+                    a,
+                    b,
+                    i,
+                    j,
+                    scale,
+                    moved,
+                    clear,
+                }
+            }
+            let key = (i, j, scale);
+            let none = LensClear::default();
+            let (got, clears) = certified_lens_lanes(from_fn(|_| lane((&a, &b), key, 0.5, none)));
+            let (Some(g), Some(c)) = (got[0], clears[0]) else {
+                continue;
+            };
+            first += 1;
+            assert_eq!(c.motion, 0.5);
+            let m = (g.p1 + g.p2) * 0.5;
+            assert_eq!(c.centre, m);
+            let near = sampled(&a, i, m).min(sampled(&b, j, m));
+            assert!(c.radius <= near, "clearance {} beyond the sampled {near}", c.radius);
+            tight += (c.radius > 0.999 * near - 1e-9) as usize;
+            cleared += (c.radius > 10.0 * g.chord) as usize;
+            // B moved: along the contact mostly, and turned
+            let slide = 4e-4 * 10f64.powf(-9.0 * rnd()) * if rnd() < 0.5 { -1.0 } else { 1.0 };
+            let push = 0.1 * depth * (rnd() - 0.5);
+            let turn = 0.1 * 10f64.powf(-9.0 * rnd()) * if rnd() < 0.5 { -1.0 } else { 1.0 };
+            let shift = u.perp() * slide - u * push;
+            let (cb2, tb2) = (cb + shift, tb + turn);
+            let b2 = place(kb, cb2, tb2);
+            let moved = 0.5 + shift.norm() + rb * turn.abs();
+            let (got2, clears2) = certified_lens_lanes(from_fn(|_| lane((&a, &b2), key, moved, c)));
+            let (full, _, _) =
+                polyarc_polyarc_near_hinted(&a, origin, ra, &b2, cb2, rb, false, None);
+            let is_lens = full.is_ok_and(|f| f.is_some_and(|f| f.crossings == 2));
+            match (got2[0], clears2[0]) {
+                (Some(g2), None) => {
+                    kept += 1;
+                    assert_eq!(Ok(Some(g2)), full, "pose {n}: a kept clearance gave a wrong lens");
+                }
+                (Some(g2), Some(c2)) => {
+                    refused += 1;
+                    assert_eq!(Ok(Some(g2)), full);
+                    assert_eq!(c2.motion, moved);
+                }
+                (None, None) => {
+                    // refused and turned down by the test of the other arcs, or failed
+                    refused_other += (!is_lens) as usize;
+                }
+                (None, Some(_)) => panic!("a new clearance for a lane not certified"),
+            }
+        }
+        assert!(first > 5_000, "{first} certified at the first pose");
+        assert!(tight * 10 > first * 9 && cleared * 2 > first, "{tight}, {cleared} of {first}");
+        assert!(
+            kept > 2_000 && refused > 50 && refused_other > 500,
+            "{kept} kept, {refused} refused then certified, {refused_other} refused, not a lens"
+        );
+    }
+    /// `others_miss`'s clearance is the distance from the point to the nearest other arc: on
+    /// random points within 1.5 bounding radii of ovals of the three sizes (inside and outside
+    /// the outline), each arc left out in turn, against the distance found by sampling each
+    /// arc at 1 000 points and 10 000 more about the nearest: never more than a relative
+    /// 10⁻¹² beyond it (a lower bound, to round-off), and, 1 µm or more from the arc, not
+    /// looser than the sampling's error (10⁻⁹ of it and 10⁻¹³ m).
+    #[test]
+    fn clearances_are_the_distances_to_the_other_arcs() {
+        let mut seed = 0x1234_5678_9abc_def1u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+            .iter()
+            .map(|&a| {
+                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+                    .unwrap()
+                    .polyarc()
+                    .unwrap()
+            })
+            .collect();
+        let origin = Vec2::new(0.1037, 0.2113);
+        let (mut inside, mut by_ends) = (0, 0);
+        for n in 0..1_000 {
+            let k = n % 3;
+            let mut arcs = Vec::new();
+            let t = rnd() * 6.3;
+            WorldArc::place(&shapes[k], origin, t.cos(), t.sin(), &mut arcs);
+            let own: [usize; LANES] = from_fn(|_| (rnd() * arcs.len() as f64) as usize);
+            let reach = 1.5 * shapes[k].bounding_radius();
+            let m: [Vec2; LANES] = from_fn(|_| {
+                let (r, phi) = (reach * rnd().sqrt(), rnd() * 6.3);
+                origin + Vec2::new(phi.cos(), phi.sin()) * r
+            });
+            let (_, clear) = others_miss(
+                [&arcs[..]; LANES],
+                own,
+                VL::from_lanes(m),
+                FL::splat(1e-12),
+            );
+            for (l, c) in clear.lanes().into_iter().enumerate() {
+                let mut near = (f64::INFINITY, 0);
+                for (q, w) in arcs.iter().enumerate().filter(|x| x.0 != own[l]) {
+                    let t0 = w.s.y.atan2(w.s.x);
+                    let dist = |s: f64| {
+                        let t = t0 + w.span * s.clamp(0.0, 1.0);
+                        (w.c + Vec2::new(t.cos(), t.sin()) * w.r - m[l]).norm()
+                    };
+                    let best = (0..=1_000)
+                        .map(|s| s as f64 / 1_000.0)
+                        .min_by(|x, y| dist(*x).total_cmp(&dist(*y)))
+                        .unwrap();
+                    // refined by 10 000 samples about the best one
+                    let fine = (0..=10_000)
+                        .map(|s| dist(best + (s as f64 - 5_000.0) / 5e6))
+                        .fold(f64::INFINITY, f64::min);
+                    // and the arc's ends as stored (its span and end normals agree to
+                    // round-off only)
+                    let ends = (w.c + w.s * w.r - m[l]).norm().min((w.c + w.e * w.r - m[l]).norm());
+                    let d = fine.min(ends);
+                    if d < near.0 {
+                        near = (d, q);
+                    }
+                }
+                let w = &arcs[near.1];
+                let d = m[l] - w.c;
+                inside += (d.norm() < w.r) as usize;
+                by_ends += !w.contains(d) as usize;
+                assert!(c <= near.0 * (1.0 + 1e-12), "pose {n}: {c} beyond {}", near.0);
+                // the sampling's own error: ≤ 10⁻¹³ m for points 1 µm or more from the arc
+                // (it grows as the distance falls)
+                let loose = near.0 > 1e-6 && c < near.0 * (1.0 - 1e-9) - 1e-13;
+                assert!(!loose, "pose {n}: {c} short of {}", near.0);
+            }
+        }
+        assert!(inside > 500 && by_ends > 500, "{inside} inside, {by_ends} by the ends");
+    }
+
+    /// A kept clearance holds exactly while its disc, grown by the motion since and by the
+    /// centre's shift, stays inside it: on certified lenses of the three sizes, the same
+    /// pose tried again with the motion bound grown by just less and just more than the room
+    /// left (and with the kept centre shifted by just less and just more), is kept (no new
+    /// clearance) and refused (the other arcs tested again, a new clearance) in turn.
+    #[test]
+    fn a_kept_clearance_holds_only_while_the_motion_fits() {
+        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
+            .iter()
+            .map(|&a| {
+                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+                    .unwrap()
+                    .polyarc()
+                    .unwrap()
+            })
+            .collect();
+        let origin = Vec2::new(0.1037, 0.2113);
+        let mut tried = 0;
+        for n in 0..60 {
+            let (ka, kb) = (n % 3, (n / 3) % 3);
+            let (ta, u) = (0.37 * n as f64, Vec2::new(0.0, 1.0));
+            let mut a = Vec::new();
+            WorldArc::place(&shapes[ka], origin, ta.cos(), ta.sin(), &mut a);
+            let mut b0 = Vec::new();
+            let tb = 1.1 + 0.23 * n as f64;
+            WorldArc::place(&shapes[kb], Vec2::ZERO, tb.cos(), tb.sin(), &mut b0);
+            let at = |arcs: &[WorldArc], n: Vec2| {
+                let w = arcs.iter().find(|w| w.contains(n)).unwrap();
+                w.c + n * w.r
+            };
+            let cb = at(&a, u) - at(&b0, -u) - u * 1e-6;
+            let mut b = Vec::new();
+            WorldArc::place(&shapes[kb], cb, tb.cos(), tb.sin(), &mut b);
+            let (ra, rb) = (shapes[ka].bounding_radius(), shapes[kb].bounding_radius());
+            let (_, _, found) = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, None);
+            let Some((i, j)) = found else { continue };
+            let mk = |moved: f64, clear: LensClear| LensLane {
+                a: &a,
+                b: &b,
+                i: i as usize,
+                j: j as usize,
+                scale: largest_radius(&a, &b),
+                moved,
+                clear,
+            };
+            let (got, c) = certified_lens_lanes(from_fn(|_| mk(1.0, LensClear::default())));
+            let (Some(g), Some(c)) = (got[0], c[0]) else { continue };
+            tried += 1;
+            // ρ as the kernel computes it, and the room the clearance leaves around D
+            let rho = 0.5 * g.chord * (1.0 + 1e-6) + 1e-8 * largest_radius(&a, &b);
+            let room = (c.radius - 1e-9 * largest_radius(&a, &b)) / (1.0 + 1e-6) - rho;
+            assert!(room > 0.0);
+            let kept = |moved: f64, clear: LensClear| {
+                let (got, new) = certified_lens_lanes(from_fn(|_| mk(moved, clear)));
+                assert_eq!(got[0], Some(g));
+                new[0].is_none()
+            };
+            for f in [0.999, 1.001] {
+                assert_eq!(kept(1.0 + f * room, c), f < 1.0, "pose {n}, motion ×{f}");
+                let shifted = LensClear {
+                    centre: c.centre + Vec2::new(0.6, 0.8) * (f * room),
+                    ..c
+                };
+                assert_eq!(kept(1.0, shifted), f < 1.0, "pose {n}, shift ×{f}");
+            }
+        }
+        assert!(tried > 40, "{tried} poses tried");
     }
 }

@@ -23,7 +23,7 @@ mod region;
 
 pub use disc_wall::disc_wall;
 pub(crate) use lanes::LANES;
-pub(crate) use lens_lanes::{certified_lens_lanes, LensLane};
+pub(crate) use lens_lanes::{certified_lens_lanes, LensClear, LensLane};
 pub use polyarc_polyarc::{
     disc_disc, polyarc_polyarc, polyarc_polyarc_near, polyarc_polyarc_near_checked,
     polyarc_polyarc_near_gap, polyarc_polyarc_near_hinted, polyarc_polyarc_near_hints, ArcHint,

@@ -9,7 +9,7 @@ use super::World;
 use crate::contact::law::ContactLaw;
 use crate::math::Vec2;
 use crate::narrow_phase::{
-    certified_lens_lanes, disc_disc, ArcHint, ContactGeometry, LensLane, LANES,
+    certified_lens_lanes, disc_disc, ArcHint, ContactGeometry, LensClear, LensLane, LANES,
 };
 use arrayvec::ArrayVec;
 use rayon::prelude::*;
@@ -338,6 +338,8 @@ impl World {
         self.history = hist;
         self.contacts = vec![ContactRecord::default(); pairs.len()];
         self.pair_gap = vec![PairGap::default(); pairs.len()];
+        // (a kept lens clearance holds within one list: the motion bounds restart)
+        self.pair_clear = vec![LensClear::default(); pairs.len()];
         self.pair_force = vec![PairForce::default(); pairs.len()];
         // CSR adjacency: for each particle, its pair slots (slot << 1 | is_b), in slot order
         let n = self.particles.len();
@@ -385,7 +387,17 @@ impl World {
         let summary = if self.all_discs {
             self.disc_pairs(law, &mut contacts, &mut history, &mut forces)
         } else {
-            self.polyarc_pairs(law, &mut contacts, &mut history, &mut gaps, &mut forces)
+            let mut clears = std::mem::take(&mut self.pair_clear);
+            clears.resize(contacts.len(), LensClear::default());
+            let s = self.polyarc_pairs(
+                law,
+                &mut contacts,
+                &mut history,
+                (&mut gaps, &mut clears),
+                &mut forces,
+            );
+            self.pair_clear = clears;
+            s
         };
         let (worst_ratio, worst_slot, failed, first_failed) = summary;
         self.contacts = contacts;
@@ -456,7 +468,7 @@ impl World {
         law: &L,
         contacts: &mut [ContactRecord],
         history: &mut [f64],
-        gaps: &mut [PairGap],
+        (gaps, clears): (&mut [PairGap], &mut [LensClear]),
         forces: &mut [PairForce],
     ) -> PassSummary {
         let motion = &self.motion;
@@ -468,13 +480,15 @@ impl World {
             .zip(history.par_chunks_mut(PAIR_CHUNK))
             .zip(
                 gaps.par_chunks_mut(PAIR_CHUNK)
-                    .zip(forces.par_chunks_mut(PAIR_CHUNK)),
+                    .zip(forces.par_chunks_mut(PAIR_CHUNK))
+                    .zip(clears.par_chunks_mut(PAIR_CHUNK)),
             )
             .enumerate()
-            .map(|(c, ((recs, hists), (gaps, pfs)))| {
+            .map(|(c, ((recs, hists), ((gaps, pfs), clears)))| {
                 let mut acc = NO_PAIRS;
                 let (mut evaluate, mut lenses) = (ArrayVec::new(), ArrayVec::new());
-                self.certified_lenses(c * PAIR_CHUNK, gaps, pfs, &mut evaluate, &mut lenses);
+                let first = c * PAIR_CHUNK;
+                self.certified_lenses(first, (gaps, clears), pfs, &mut evaluate, &mut lenses);
                 let mut lenses = lenses.iter().peekable();
                 let n = recs.len();
                 let (hists, gaps, pfs) = (&mut hists[..n], &mut gaps[..n], &mut pfs[..n]);
@@ -512,7 +526,11 @@ impl World {
                             let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
                             (r, h, ratio, 0.0, pf.hint)
                         }
-                        None => self.pair_contact(a, b, *hist, law, disc_fast, hints),
+                        None => {
+                            // a clearance holds for the lens arcs it was found with only
+                            clears[off] = LensClear::default();
+                            self.pair_contact(a, b, *hist, law, disc_fast, hints)
+                        }
                     };
                     // apart ≤ 0 (touching, or round-off below the circles' gap) or NaN would
                     // give no bound (bound ≤ −margin or NaN): none, without the arithmetic
@@ -564,7 +582,7 @@ impl World {
     fn certified_lenses(
         &self,
         first: usize,
-        gaps: &[PairGap],
+        (gaps, clears): (&[PairGap], &mut [LensClear]),
         pfs: &[PairForce],
         evaluate: &mut ArrayVec<u16, PAIR_CHUNK>,
         out: &mut ArrayVec<(u16, ContactGeometry), PAIR_CHUNK>,
@@ -610,6 +628,8 @@ impl World {
                 j: j as usize,
                 // the larger of the two (a select, as `largest_radius` folds them)
                 scale: if lb > la { lb } else { la },
+                moved,
+                clear: clears[off],
             };
             todo.push((off as u16, lane));
         }
@@ -619,8 +639,13 @@ impl World {
                 self.prefetch_arcs(pairs[first + ahead.0 as usize][1] as usize);
             }
             // a short last group repeats its last lane (whose answer is not used twice)
-            let got =
+            let (got, kept) =
                 certified_lens_lanes(std::array::from_fn(|l| group[l.min(group.len() - 1)].1));
+            for (x, c) in group.iter().zip(kept) {
+                if let Some(c) = c {
+                    clears[x.0 as usize] = c;
+                }
+            }
             for (x, g) in group.iter().zip(got) {
                 // (debug builds) each lane's geometry is what the scalar path finds
                 debug_assert!(g.is_none_or(|g| {

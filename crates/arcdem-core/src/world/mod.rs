@@ -144,6 +144,9 @@ pub struct World {
     /// Per candidate pair found apart: the bound that lets it be skipped (aligned with the
     /// neighbour list).
     pair_gap: Vec<PairGap>,
+    /// Per candidate pair: the clearance kept for its lens (docs/theory.md §1.4, "Kept
+    /// clearances"), restarted with the gap bounds.
+    pair_clear: Vec<crate::narrow_phase::LensClear>,
     /// Per candidate pair: its force and torques, for the force sums.
     pair_force: Vec<PairForce>,
     /// Per particle: a running upper bound on how far any point of it has moved (m), the sum
@@ -202,6 +205,7 @@ impl World {
             wall_contacts: Vec::new(),
             wall_list: WallList::default(),
             pair_gap: Vec::new(),
+            pair_clear: Vec::new(),
             pair_force: Vec::new(),
             motion: Vec::new(),
             last_pose: Vec::new(),
@@ -320,6 +324,7 @@ impl World {
         self.history.clear();
         self.contacts.clear();
         self.pair_gap.clear();
+        self.pair_clear.clear();
         self.pair_force.clear();
         self.wall_history.clear();
         self.wall_list = WallList::default();
