@@ -198,10 +198,7 @@ fn others_miss(arcs: [&[WorldArc]; LANES], own: [usize; LANES], m: VL, rho: FL) 
 }
 
 /// The lanes' certified lenses and their new clearances.
-pub(crate) type LensAnswers = (
-    [Option<ContactGeometry>; LANES],
-    [Option<LensClear>; LANES],
-);
+pub(crate) type LensAnswers = ([Option<ContactGeometry>; LANES], [Option<LensClear>; LANES]);
 
 /// `certified_lens` for [`LANES`] contacts at once: `Some(geometry)` for a lane whose lens
 /// this kernel certifies (the scalar path's result, bit for bit), `None` for a lane the caller
@@ -265,8 +262,8 @@ pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> LensAnswers {
     let kept_centre = VL::from_lanes(from_fn(|k| l[k].clear.centre));
     let kept_radius = FL::from_lanes(from_fn(|k| l[k].clear.radius));
     let since = FL::from_lanes(from_fn(|k| l[k].moved - l[k].clear.motion));
-    let reach = ((m - kept_centre).norm() + rho + since) * FL::splat(1.0 + 1e-6)
-        + FL::splat(1e-9) * scale;
+    let reach =
+        ((m - kept_centre).norm() + rho + since) * FL::splat(1.0 + 1e-6) + FL::splat(1e-9) * scale;
     let kept = reach.lt(kept_radius);
     let test = ok & !kept;
     let mut clears = [None; LANES];
@@ -585,7 +582,11 @@ mod tests {
             let m = (g.p1 + g.p2) * 0.5;
             assert_eq!(c.centre, m);
             let near = sampled(&a, i, m).min(sampled(&b, j, m));
-            assert!(c.radius <= near, "clearance {} beyond the sampled {near}", c.radius);
+            assert!(
+                c.radius <= near,
+                "clearance {} beyond the sampled {near}",
+                c.radius
+            );
             tight += (c.radius > 0.999 * near - 1e-9) as usize;
             cleared += (c.radius > 10.0 * g.chord) as usize;
             // B moved: along the contact mostly, and turned
@@ -603,7 +604,11 @@ mod tests {
             match (got2[0], clears2[0]) {
                 (Some(g2), None) => {
                     kept += 1;
-                    assert_eq!(Ok(Some(g2)), full, "pose {n}: a kept clearance gave a wrong lens");
+                    assert_eq!(
+                        Ok(Some(g2)),
+                        full,
+                        "pose {n}: a kept clearance gave a wrong lens"
+                    );
                 }
                 (Some(g2), Some(c2)) => {
                     refused += 1;
@@ -618,7 +623,10 @@ mod tests {
             }
         }
         assert!(first > 5_000, "{first} certified at the first pose");
-        assert!(tight * 10 > first * 9 && cleared * 2 > first, "{tight}, {cleared} of {first}");
+        assert!(
+            tight * 10 > first * 9 && cleared * 2 > first,
+            "{tight}, {cleared} of {first}"
+        );
         assert!(
             kept > 2_000 && refused > 50 && refused_other > 500,
             "{kept} kept, {refused} refused then certified, {refused_other} refused, not a lens"
@@ -661,12 +669,8 @@ mod tests {
                 let (r, phi) = (reach * rnd().sqrt(), rnd() * 6.3);
                 origin + Vec2::new(phi.cos(), phi.sin()) * r
             });
-            let (_, clear) = others_miss(
-                [&arcs[..]; LANES],
-                own,
-                VL::from_lanes(m),
-                FL::splat(1e-12),
-            );
+            let (_, clear) =
+                others_miss([&arcs[..]; LANES], own, VL::from_lanes(m), FL::splat(1e-12));
             for (l, c) in clear.lanes().into_iter().enumerate() {
                 let mut near = (f64::INFINITY, 0);
                 for (q, w) in arcs.iter().enumerate().filter(|x| x.0 != own[l]) {
@@ -685,7 +689,9 @@ mod tests {
                         .fold(f64::INFINITY, f64::min);
                     // and the arc's ends as stored (its span and end normals agree to
                     // round-off only)
-                    let ends = (w.c + w.s * w.r - m[l]).norm().min((w.c + w.e * w.r - m[l]).norm());
+                    let ends = (w.c + w.s * w.r - m[l])
+                        .norm()
+                        .min((w.c + w.e * w.r - m[l]).norm());
                     let d = fine.min(ends);
                     if d < near.0 {
                         near = (d, q);
@@ -695,14 +701,21 @@ mod tests {
                 let d = m[l] - w.c;
                 inside += (d.norm() < w.r) as usize;
                 by_ends += !w.contains(d) as usize;
-                assert!(c <= near.0 * (1.0 + 1e-12), "pose {n}: {c} beyond {}", near.0);
+                assert!(
+                    c <= near.0 * (1.0 + 1e-12),
+                    "pose {n}: {c} beyond {}",
+                    near.0
+                );
                 // the sampling's own error: ≤ 10⁻¹³ m for points 1 µm or more from the arc
                 // (it grows as the distance falls)
                 let loose = near.0 > 1e-6 && c < near.0 * (1.0 - 1e-9) - 1e-13;
                 assert!(!loose, "pose {n}: {c} short of {}", near.0);
             }
         }
-        assert!(inside > 500 && by_ends > 500, "{inside} inside, {by_ends} by the ends");
+        assert!(
+            inside > 500 && by_ends > 500,
+            "{inside} inside, {by_ends} by the ends"
+        );
     }
 
     /// A kept clearance holds exactly while its disc, grown by the motion since and by the
@@ -751,7 +764,9 @@ mod tests {
                 clear,
             };
             let (got, c) = certified_lens_lanes(from_fn(|_| mk(1.0, LensClear::default())));
-            let (Some(g), Some(c)) = (got[0], c[0]) else { continue };
+            let (Some(g), Some(c)) = (got[0], c[0]) else {
+                continue;
+            };
             tried += 1;
             // ρ as the kernel computes it, and the room the clearance leaves around D
             let rho = 0.5 * g.chord * (1.0 + 1e-6) + 1e-8 * largest_radius(&a, &b);

@@ -231,12 +231,25 @@ impl World {
     /// and `wrapping_add` computes one without touching memory).
     #[inline]
     fn prefetch_arcs(&self, i: usize) {
+        self.prefetch_arc_range(i * self.arc_stride, self.arc_stride);
+    }
+
+    /// Ask the cache for arc `k` of particle `i` alone (a hint, as [`World::prefetch_arcs`]):
+    /// what the lens kernel reads of a body whose lens has a kept clearance.
+    #[inline]
+    fn prefetch_arc(&self, i: usize, k: usize) {
+        self.prefetch_arc_range(i * self.arc_stride + k, 1);
+    }
+
+    /// Every 64-byte line of the world arcs `first..first + count` (the block need not start
+    /// on a line).
+    #[inline]
+    fn prefetch_arc_range(&self, first: usize, count: usize) {
         #[cfg(target_arch = "x86_64")]
         {
             // a world of discs places no arcs (and never comes here: `disc_pairs`)
-            let bytes = self.arc_stride * std::mem::size_of::<crate::narrow_phase::WorldArc>();
-            let base = self.arcs.as_ptr().wrapping_add(i * self.arc_stride) as *const i8;
-            // every 64-byte line the block touches: the block need not start on a line
+            let bytes = count * std::mem::size_of::<crate::narrow_phase::WorldArc>();
+            let base = self.arcs.as_ptr().wrapping_add(first) as *const i8;
             let skew = base as usize & 63;
             let (first, end) = (base.wrapping_sub(skew), skew + bytes);
             let mut off = 0;
@@ -245,7 +258,7 @@ impl World {
                 off += 64;
             }
         }
-        let _ = i;
+        let _ = (first, count);
     }
 
     /// Ask the cache for what the pair pass reads of particle `i` (a hint: no effect on any
@@ -634,9 +647,10 @@ impl World {
             todo.push((off as u16, lane));
         }
         for (k, group) in todo.chunks(LANES).enumerate() {
-            // the second bodies' arcs a few lenses ahead (the first's come in order)
+            // the second bodies' lens arcs a few lenses ahead (the first's come in order; the
+            // other arcs are read only when a kept clearance no longer holds)
             for ahead in todo.iter().skip(LANES * k + PREFETCH_AHEAD).take(LANES) {
-                self.prefetch_arcs(pairs[first + ahead.0 as usize][1] as usize);
+                self.prefetch_arc(pairs[first + ahead.0 as usize][1] as usize, ahead.1.j);
             }
             // a short last group repeats its last lane (whose answer is not used twice)
             let (got, kept) =
