@@ -63,22 +63,16 @@ impl WorldArc {
         cos: f64,
         sin: f64,
     ) -> impl Iterator<Item = WorldArc> + '_ {
-        shape
-            .arcs()
-            .iter()
-            .zip(shape.end_normals())
-            .zip(shape.arc_bounds())
-            .zip(shape.arc_constants())
-            .map(move |(((a, &(s, e)), &(bc, br)), &(ir, span))| WorldArc {
-                c: pos + a.centre.rotate_cs(cos, sin),
-                r: a.radius,
-                ir,
-                s: s.rotate_cs(cos, sin),
-                e: e.rotate_cs(cos, sin),
-                span,
-                bc: pos + bc.rotate_cs(cos, sin),
-                br,
-            })
+        shape.body_arcs().iter().map(move |w| WorldArc {
+            c: pos + w.c.rotate_cs(cos, sin),
+            r: w.r,
+            ir: w.ir,
+            s: w.s.rotate_cs(cos, sin),
+            e: w.e.rotate_cs(cos, sin),
+            span: w.span,
+            bc: pos + w.bc.rotate_cs(cos, sin),
+            br: w.br,
+        })
     }
 
     /// True if the arc spans the full circle.

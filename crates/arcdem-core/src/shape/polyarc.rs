@@ -69,6 +69,9 @@ pub struct Polyarc {
     arc_constants: Vec<(f64, f64)>,
     /// The largest arc radius: see [`Polyarc::largest_arc_radius`].
     largest_arc_radius: f64,
+    /// The arcs as world arcs of the body at the origin, unturned (the values above, copied):
+    /// what [`crate::narrow_phase::WorldArc::placed`] moves and turns.
+    body_arcs: Vec<crate::narrow_phase::WorldArc>,
 }
 
 /// Relative tolerance of the closure and tangency checks.
@@ -180,6 +183,24 @@ impl Polyarc {
                 largest_arc_radius
             };
         }
+        let body_arcs = arcs
+            .iter()
+            .zip(&end_normals)
+            .zip(&arc_bounds)
+            .zip(&arc_constants)
+            .map(
+                |(((a, &(s, e)), &(bc, br)), &(ir, span))| crate::narrow_phase::WorldArc {
+                    c: a.centre,
+                    r: a.radius,
+                    ir,
+                    s,
+                    e,
+                    span,
+                    bc,
+                    br,
+                },
+            )
+            .collect();
         Ok(Polyarc {
             arcs,
             area,
@@ -190,6 +211,7 @@ impl Polyarc {
             arc_bounds,
             arc_constants,
             largest_arc_radius,
+            body_arcs,
         })
     }
 
@@ -239,6 +261,11 @@ impl Polyarc {
     /// them, by the same operations, at every placement before 385bda1).
     pub fn arc_constants(&self) -> &[(f64, f64)] {
         &self.arc_constants
+    }
+    /// The arcs as world arcs of the body at the origin, unturned (centres, radii, end
+    /// normals, bounding circles and constants as above).
+    pub(crate) fn body_arcs(&self) -> &[crate::narrow_phase::WorldArc] {
+        &self.body_arcs
     }
     /// The largest of the arcs' radii (m), as the narrow phase's `largest_radius` folds it
     /// over one body's world arcs (the same comparisons from 0: the same value).
