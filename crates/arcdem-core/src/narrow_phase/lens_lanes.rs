@@ -206,7 +206,7 @@ pub(crate) type LensAnswers = ([Option<ContactGeometry>; LANES], [Option<LensCle
 /// ([`LensLane::clear`]) still holds skips the test of the other arcs; one whose test ran and
 /// passed comes back with a new clearance to keep (`Some` in the second array), a lane that
 /// kept its own or failed with `None`.
-pub(crate) fn certified_lens_lanes(l: [LensLane; LANES]) -> LensAnswers {
+pub(crate) fn certified_lens_lanes(l: &[LensLane; LANES]) -> LensAnswers {
     let z = FL::splat(0.0);
     // the lanes' arcs i and j (any arc where a hint is out of range: the lane fails)
     let ai: [Option<&WorldArc>; LANES] = from_fn(|k| l[k].a.get(l[k].i));
@@ -457,7 +457,7 @@ mod tests {
                 }
             }
             // a short last chunk repeats its last pose
-            let (got, _) = certified_lens_lanes(from_fn(|k| lane(&w[k.min(w.len() - 1)])));
+            let (got, _) = certified_lens_lanes(&from_fn(|k| lane(&w[k.min(w.len() - 1)])));
             for (k, x) in w.iter().enumerate() {
                 lanes += 1;
                 let hint = Some((x.5 .0 as u8, x.5 .1 as u8));
@@ -573,7 +573,7 @@ mod tests {
             }
             let key = (i, j, scale);
             let none = LensClear::default();
-            let (got, clears) = certified_lens_lanes(from_fn(|_| lane((&a, &b), key, 0.5, none)));
+            let (got, clears) = certified_lens_lanes(&from_fn(|_| lane((&a, &b), key, 0.5, none)));
             let (Some(g), Some(c)) = (got[0], clears[0]) else {
                 continue;
             };
@@ -597,7 +597,8 @@ mod tests {
             let (cb2, tb2) = (cb + shift, tb + turn);
             let b2 = place(kb, cb2, tb2);
             let moved = 0.5 + shift.norm() + rb * turn.abs();
-            let (got2, clears2) = certified_lens_lanes(from_fn(|_| lane((&a, &b2), key, moved, c)));
+            let (got2, clears2) =
+                certified_lens_lanes(&from_fn(|_| lane((&a, &b2), key, moved, c)));
             let (full, _, _) =
                 polyarc_polyarc_near_hinted(&a, origin, ra, &b2, cb2, rb, false, None);
             let is_lens = full.is_ok_and(|f| f.is_some_and(|f| f.crossings == 2));
@@ -763,7 +764,7 @@ mod tests {
                 moved,
                 clear,
             };
-            let (got, c) = certified_lens_lanes(from_fn(|_| mk(1.0, LensClear::default())));
+            let (got, c) = certified_lens_lanes(&from_fn(|_| mk(1.0, LensClear::default())));
             let (Some(g), Some(c)) = (got[0], c[0]) else {
                 continue;
             };
@@ -773,7 +774,7 @@ mod tests {
             let room = (c.radius - 1e-9 * largest_radius(&a, &b)) / (1.0 + 1e-6) - rho;
             assert!(room > 0.0);
             let kept = |moved: f64, clear: LensClear| {
-                let (got, new) = certified_lens_lanes(from_fn(|_| mk(moved, clear)));
+                let (got, new) = certified_lens_lanes(&from_fn(|_| mk(moved, clear)));
                 assert_eq!(got[0], Some(g));
                 new[0].is_none()
             };

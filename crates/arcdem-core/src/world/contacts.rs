@@ -602,7 +602,10 @@ impl World {
     ) {
         let (pairs, p, motion) = (&self.neighbours.pairs, &self.particles, &self.motion);
         let exhaustive = self.exhaustive;
-        let mut todo: ArrayVec<(u16, LensLane), PAIR_CHUNK> = ArrayVec::new();
+        // the lenses to try (their offsets beside them), contiguous so that a full group of
+        // lanes goes to the kernel by reference
+        let (mut todo, mut todo_off): (ArrayVec<LensLane, PAIR_CHUNK>, ArrayVec<u16, PAIR_CHUNK>) =
+            (ArrayVec::new(), ArrayVec::new());
         for (off, (gap, pf)) in gaps.iter().zip(pfs).enumerate() {
             let [a, b] = pairs[first + off];
             let (a, b) = (a as usize, b as usize);
@@ -644,32 +647,41 @@ impl World {
                 moved,
                 clear: clears[off],
             };
-            todo.push((off as u16, lane));
+            todo.push(lane);
+            todo_off.push(off as u16);
         }
-        for (k, group) in todo.chunks(LANES).enumerate() {
+        for (k, (group, offs)) in todo.chunks(LANES).zip(todo_off.chunks(LANES)).enumerate() {
             // the second bodies' lens arcs a few lenses ahead (the first's come in order; the
             // other arcs are read only when a kept clearance no longer holds)
-            for ahead in todo.iter().skip(LANES * k + PREFETCH_AHEAD).take(LANES) {
-                self.prefetch_arc(pairs[first + ahead.0 as usize][1] as usize, ahead.1.j);
+            let ahead = (LANES * k + PREFETCH_AHEAD).min(todo.len());
+            for (x, &off) in todo[ahead..].iter().zip(&todo_off[ahead..]).take(LANES) {
+                self.prefetch_arc(pairs[first + off as usize][1] as usize, x.j);
             }
             // a short last group repeats its last lane (whose answer is not used twice)
-            let (got, kept) =
-                certified_lens_lanes(std::array::from_fn(|l| group[l.min(group.len() - 1)].1));
-            for (x, c) in group.iter().zip(kept) {
+            let padded: [LensLane; LANES];
+            let lanes: &[LensLane; LANES] = match group.try_into() {
+                Ok(full) => full,
+                Err(_) => {
+                    padded = std::array::from_fn(|l| group[l.min(group.len() - 1)]);
+                    &padded
+                }
+            };
+            let (got, kept) = certified_lens_lanes(lanes);
+            for (&off, c) in offs.iter().zip(kept) {
                 if let Some(c) = c {
-                    clears[x.0 as usize] = c;
+                    clears[off as usize] = c;
                 }
             }
-            for (x, g) in group.iter().zip(got) {
+            for ((x, &off), g) in group.iter().zip(offs).zip(got) {
                 // (debug builds) each lane's geometry is what the scalar path finds
                 debug_assert!(g.is_none_or(|g| {
-                    let hint = Some((x.1.i as u8, x.1.j as u8));
+                    let hint = Some((x.i as u8, x.j as u8));
                     // the centres and radii are not read on the certified branch
                     let scalar = crate::narrow_phase::polyarc_polyarc_near_hinted(
-                        x.1.a,
+                        x.a,
                         Vec2::ZERO,
                         0.0,
-                        x.1.b,
+                        x.b,
                         Vec2::ZERO,
                         0.0,
                         true,
@@ -678,7 +690,7 @@ impl World {
                     scalar.0 == Ok(Some(g))
                 }));
                 if let Some(g) = g {
-                    out.push((x.0, g));
+                    out.push((off, g));
                 }
             }
         }
