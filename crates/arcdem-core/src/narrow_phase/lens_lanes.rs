@@ -12,9 +12,13 @@
 //! It covers the common case only — both pieces on the series branch of the segment formula
 //! (pieces under 35° on arcs of span ≥ 0.62 rad), both pieces of nonzero angle — and answers
 //! `None` for a lane outside it or whose certificate fails; the caller then runs the scalar
-//! path, which decides that lane exactly as before. A lane it answers `Some` for is one the
-//! scalar certificate certifies (the same tests on the same values) with the scalar lens's
-//! result.
+//! path, which decides that lane exactly as before. A lane it answers `Some` for has the
+//! scalar lens's result, which is the full path's: with no kept clearance, it is a lane the
+//! scalar certificate certifies (the same tests on the same values); with a kept clearance
+//! that still holds (docs/theory.md §1.4, "Kept clearances"), the other arcs' test is
+//! replaced by the clearance, which can certify a lens the scalar test's circle-or-cone
+//! condition (sufficient, not necessary) would turn down, never one whose disc an arc
+//! reaches.
 
 use super::lanes::{all_lanes, mask_of, FL, LANES, M2, VL};
 use super::polyarc_polyarc::largest_radius;
@@ -487,16 +491,19 @@ mod tests {
             "{lanes} lanes, {scalar_certified} certified by the scalar path, {both} by the kernel"
         );
     }
-    /// Kept clearances (docs/theory.md §1.4, "Kept clearances"), on pairs of poses of the
-    /// paper's three oval sizes: a lens certified at a first pose, with its new clearance, then
-    /// B moved (translated by up to 0.4 mm, mostly along the contact, and turned by up to
-    /// 0.1 rad; log-uniform from 10⁻⁹ of that) with its motion bound, and tried again with
-    /// the lens arcs and that clearance. At the first pose, every point of every other arc
-    /// (sampled) lies at least the clearance from its centre, and the clearance is nearly the
-    /// distance found by sampling; at the second, every lens the kernel answers is the full
-    /// path's result bit for bit, thousands on a kept clearance and dozens on a refused one
-    /// that the test of the other arcs then decided, and among the refused hundreds where the
-    /// full path finds no such lens (B's junction or another arc came in).
+    /// Kept clearances (docs/theory.md §1.4, "Kept clearances"), on 8 000 pairs of poses of
+    /// the paper's three oval sizes: a lens certified at a first pose (over 5 000 are), with
+    /// its new clearance, then B moved (translated by up to 0.4 mm, mostly along the contact,
+    /// and turned by up to 0.1 rad; log-uniform from 10⁻⁹ of that) with its motion bound, and
+    /// tried again with the lens arcs and that clearance. At the first pose, every point of
+    /// every other arc (sampled) lies at least the clearance from its centre, and the clearance
+    /// is nearly the distance found by sampling; at the second, every lens the kernel answers
+    /// is the full path's result bit for bit, thousands on a kept clearance and dozens on a
+    /// refused one that the test of the other arcs then decided; and over a hundred of the
+    /// poses turned down are still in contact but no longer a lens on arcs i and j (B's
+    /// junction or another arc came in), none of them on a kept clearance (a kept lane is the
+    /// full path's result, asserted). Only B moves, and one step: the motion bound's growth
+    /// over many steps is the same sum.
     #[test]
     fn kept_clearances_are_safe_and_used() {
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
@@ -527,13 +534,12 @@ mod tests {
         // the distance from `m` to the arcs of `arcs` but `own`, by sampling each arc
         let sampled = |arcs: &[WorldArc], own: usize, m: Vec2| {
             let mut near = f64::INFINITY;
-            for (k, w) in arcs.iter().enumerate().filter(|x| x.0 != own) {
+            for (_, w) in arcs.iter().enumerate().filter(|x| x.0 != own) {
                 let t0 = w.s.y.atan2(w.s.x);
                 for q in 0..=400 {
                     let t = t0 + w.span * q as f64 / 400.0;
                     near = near.min((w.c + Vec2::new(t.cos(), t.sin()) * w.r - m).norm());
                 }
-                let _ = k;
             }
             near
         };
@@ -599,9 +605,10 @@ mod tests {
             let moved = 0.5 + shift.norm() + rb * turn.abs();
             let (got2, clears2) =
                 certified_lens_lanes(&from_fn(|_| lane((&a, &b2), key, moved, c)));
-            let (full, _, _) =
+            let (full, _, found2) =
                 polyarc_polyarc_near_hinted(&a, origin, ra, &b2, cb2, rb, false, None);
-            let is_lens = full.is_ok_and(|f| f.is_some_and(|f| f.crossings == 2));
+            // touching, but not a lens on arcs i and j any more
+            let moved_on = full.is_ok_and(|f| f.is_some()) && found2 != Some((i as u8, j as u8));
             match (got2[0], clears2[0]) {
                 (Some(g2), None) => {
                     kept += 1;
@@ -617,8 +624,9 @@ mod tests {
                     assert_eq!(c2.motion, moved);
                 }
                 (None, None) => {
-                    // refused and turned down by the test of the other arcs, or failed
-                    refused_other += (!is_lens) as usize;
+                    // turned down (refused and failing the other arcs' test, or failing
+                    // before): count those where the overlap has moved on from the lens
+                    refused_other += moved_on as usize;
                 }
                 (None, Some(_)) => panic!("a new clearance for a lane not certified"),
             }
@@ -629,16 +637,17 @@ mod tests {
             "{tight}, {cleared} of {first}"
         );
         assert!(
-            kept > 2_000 && refused > 50 && refused_other > 500,
-            "{kept} kept, {refused} refused then certified, {refused_other} refused, not a lens"
+            kept > 2_000 && refused > 50 && refused_other > 100,
+            "{kept} kept, {refused} refused then certified, {refused_other} moved on, turned down"
         );
     }
     /// `others_miss`'s clearance is the distance from the point to the nearest other arc: on
-    /// random points within 1.5 bounding radii of ovals of the three sizes (inside and outside
-    /// the outline), each arc left out in turn, against the distance found by sampling each
-    /// arc at 1 000 points and 10 000 more about the nearest: never more than a relative
-    /// 10⁻¹² beyond it (a lower bound, to round-off), and, 1 µm or more from the arc, not
-    /// looser than the sampling's error (10⁻⁹ of it and 10⁻¹³ m).
+    /// 1 000 × [`LANES`] random points within 1.5 bounding radii of ovals of the three sizes
+    /// (inside and outside the outline), a random arc left out, against the distance found by
+    /// sampling each arc at 1 000 points and 10 000 more about the nearest: never more than a
+    /// relative 10⁻¹² (and 4ε of the coordinates) beyond it (a lower bound, to round-off),
+    /// and, 1 µm or more from the arc, not looser than the sampling's error (10⁻⁹ of it and
+    /// 10⁻¹³ m).
     #[test]
     fn clearances_are_the_distances_to_the_other_arcs() {
         let mut seed = 0x1234_5678_9abc_def1u64;
@@ -702,8 +711,10 @@ mod tests {
                 let d = m[l] - w.c;
                 inside += (d.norm() < w.r) as usize;
                 by_ends += !w.contains(d) as usize;
+                // (the samples' own round-off: 4ε of the coordinates)
+                let floor = 4.0 * f64::EPSILON * origin.norm();
                 assert!(
-                    c <= near.0 * (1.0 + 1e-12),
+                    c <= near.0 * (1.0 + 1e-12) + floor,
                     "pose {n}: {c} beyond {}",
                     near.0
                 );

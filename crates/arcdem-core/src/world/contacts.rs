@@ -510,10 +510,13 @@ impl World {
                     let k = c * PAIR_CHUNK + off;
                     let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
                     // what the pair evaluated a few places ahead will read of its second
-                    // particle: its arcs only when `certified_lenses` has not read them (a
-                    // touching pair with a lens hint went through the kernel; when exhaustive
-                    // none did, and such a pair's arcs go without: a checking mode, where
-                    // testing `exhaustive` here cost 0.2 M instructions a step elsewhere)
+                    // particle: its arcs only when it has not been through the lens kernel (a
+                    // touching pair with a lens hint went through it, which read arc j of B,
+                    // and all B's arcs unless a kept clearance held: a lane turned down after a
+                    // kept clearance goes on with B's other arcs not asked for, which costs
+                    // time only; when exhaustive none went through, and such a pair's arcs go
+                    // without: a checking mode, where testing `exhaustive` here cost 0.2 M
+                    // instructions a step elsewhere)
                     if let Some(&ahead) = evaluate.get(e + PREFETCH_AHEAD) {
                         let ahead = ahead as usize;
                         let next = pairs[c * PAIR_CHUNK + ahead][1] as usize;
@@ -590,8 +593,9 @@ impl World {
     /// time" and "Tenth round"): (offset, geometry), in slot order. A pair is tried when the pair pass would hand
     /// it to [`crate::narrow_phase::polyarc_polyarc_near_hints`] with `touching` and a lens
     /// hint — bounding circles overlapping, touching at the last step, a hint, not exhaustive —
-    /// where that function's certified lens is exactly this geometry; the pairs not listed
-    /// take the scalar path as before.
+    /// where that function's result (the full path's) is exactly this geometry; the pairs not
+    /// listed take the scalar path as before. Each pair's kept clearance (`clears`) is handed
+    /// to the kernel and replaced by the new one it returns.
     fn certified_lenses(
         &self,
         first: usize,
@@ -666,8 +670,8 @@ impl World {
                     &padded
                 }
             };
-            let (got, kept) = certified_lens_lanes(lanes);
-            for (&off, c) in offs.iter().zip(kept) {
+            let (got, new_clears) = certified_lens_lanes(lanes);
+            for (&off, c) in offs.iter().zip(new_clears) {
                 if let Some(c) = c {
                     clears[off as usize] = c;
                 }
@@ -676,7 +680,9 @@ impl World {
                 // (debug builds) each lane's geometry is what the scalar path finds
                 debug_assert!(g.is_none_or(|g| {
                     let hint = Some((x.i as u8, x.j as u8));
-                    // the centres and radii are not read on the certified branch
+                    // the centres and radii are not read on the certified branch (and with
+                    // zero radii the full path, which a lane certified on a kept clearance may
+                    // take, tests every arc pair)
                     let scalar = crate::narrow_phase::polyarc_polyarc_near_hinted(
                         x.a,
                         Vec2::ZERO,

@@ -359,7 +359,8 @@ impl World {
 
     /// The world arcs of every particle, and the motion bounds brought up to date. A world
     /// of discs needs neither: disc–disc and disc–wall contacts use the centres, and the disc
-    /// pair pass keeps no gap bounds (the only readers of the motion bounds).
+    /// pair pass keeps no gap bounds nor lens clearances (the only readers of the motion
+    /// bounds).
     fn place_arcs(&mut self) {
         if self.all_discs {
             return;
