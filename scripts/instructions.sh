@@ -7,7 +7,7 @@
 # not time: a change that trades instructions for memory traffic (or the reverse) needs a timed
 # check too (scripts/bench_ab.sh).
 #
-#   scripts/instructions.sh [--steps N] [--workload W] [--top K] BINARY...
+#   scripts/instructions.sh [--steps N] [--workload W] [--top K] [--lines K] BINARY...
 #   e.g. scripts/instructions.sh /tmp/old/target/release/arcdem target/release/arcdem
 #
 # Each binary runs twice, N + 1 steps and 1 step (no warm-up), and the difference is divided by
@@ -15,12 +15,15 @@
 # the lens and junction hints without any). Prints per binary: instructions per step (M), the
 # initial and final state hashes (equal initial hashes: the same pack; equal final hashes: the
 # same bits),
-# and, with --top K, the K arcdem_core functions with the most inclusive instructions per step.
+# and, with --top K, the K arcdem_core functions with the most inclusive instructions per step;
+# with --lines K, the K source lines with the most instructions of their own per step, the
+# closures' code given to the lines of the pass that wrote it (scripts/instructions_by_line.py,
+# which also reads the outputs KEEP=DIR keeps).
 # Needs valgrind (Debian package `valgrind`); OVAL10K takes ≈ 1.5 s of host time per simulated
 # step plus ≈ 20 s of set-up per run, so the default 20 steps take about a minute per binary
 # (the runs go two at a time).
 set -eu
-steps=20; wl=oval10k; top=0
+steps=20; wl=oval10k; top=0; lines=0
 need() { # option, remaining argument count
   if [[ $2 -lt 2 ]]; then echo "$0: $1 needs a value" >&2; exit 2; fi
 }
@@ -29,21 +32,23 @@ while [[ $# -gt 0 ]]; do
     --steps) need "$1" $#; steps=$2; shift 2 ;;
     --workload) need "$1" $#; wl=$2; shift 2 ;;
     --top) need "$1" $#; top=$2; shift 2 ;;
+    --lines) need "$1" $#; lines=$2; shift 2 ;;
     -*) echo "$0: unknown option '$1'" >&2; exit 2 ;;
     *) break ;;
   esac
 done
 if [[ $# -eq 0 ]]; then
-  echo "usage: $0 [--steps N] [--workload W] [--top K] BINARY..." >&2
+  echo "usage: $0 [--steps N] [--workload W] [--top K] [--lines K] BINARY..." >&2
   exit 2
 fi
 if ! [[ $steps =~ ^[1-9][0-9]*$ ]]; then echo "$0: --steps must be a positive integer, got '$steps'" >&2; exit 2; fi
 if ! [[ $top =~ ^[0-9]+$ ]]; then echo "$0: --top must be an integer, got '$top'" >&2; exit 2; fi
+if ! [[ $lines =~ ^[0-9]+$ ]]; then echo "$0: --lines must be an integer, got '$lines'" >&2; exit 2; fi
 command -v valgrind > /dev/null || { echo "$0: valgrind not found (apt install valgrind)" >&2; exit 2; }
 # KEEP=DIR keeps the callgrind outputs (DIR/K-long.out, DIR/K-short.out for the K-th binary)
 if [[ -n ${KEEP:-} ]]; then mkdir -p "$KEEP"; tmp=$KEEP; else tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT; fi
 count() { # name binary steps: one callgrind run, collecting inside World::step only
-  valgrind --tool=callgrind --toggle-collect='arcdem_core::world::World::step' \
+  valgrind --tool=callgrind --dump-instr=yes --toggle-collect='arcdem_core::world::World::step' \
     --callgrind-out-file="$tmp/$1.out" "$2" bench --workload "$wl" --threads 1 \
     --steps "$3" --warmup 0 --json > "$tmp/$1.json" 2> "$tmp/$1.log" ||
     { echo "$0: $2 failed:" >&2; tail -5 "$tmp/$1.log" >&2; return 1; }
@@ -101,5 +106,9 @@ if top > 0:
     for name, ir in sorted(per.items(), key=lambda x: -x[1])[:top]:
         print(f"  {ir / 1e6:8.3f} M  {name}")
 PY
+  if (( lines > 0 )); then
+    python3 "$(dirname "$0")/instructions_by_line.py" "$b" "$tmp/$k-long.out" "$tmp/$k-short.out" \
+      "$steps" "$lines" | tail -n +2 | sed 's/^/  /'
+  fi
   k=$((k + 1))
 done
