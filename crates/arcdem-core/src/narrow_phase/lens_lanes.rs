@@ -725,7 +725,7 @@ mod tests {
             }
         }
         assert!(
-            inside > 500 && by_ends > 500,
+            inside > 100 * LANES && by_ends > 100 * LANES,
             "{inside} inside, {by_ends} by the ends"
         );
     }
