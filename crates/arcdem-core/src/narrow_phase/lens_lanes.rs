@@ -354,9 +354,37 @@ pub(crate) fn certified_lens_lanes(l: &[LensLane; LANES]) -> LensAnswers {
 
 #[cfg(test)]
 mod tests {
+    use super::super::polyarc_polyarc::tests::xorshift;
     use super::*;
     use crate::narrow_phase::polyarc_polyarc_near_hinted;
+    use crate::shape::Polyarc;
     use crate::shape::{EndArc, Oval};
+
+    /// The paper's three oval sizes (major half-axes 2, 1 and 0.5 mm, aspect ratio 2).
+    fn paper_ovals() -> Vec<Polyarc> {
+        [2e-3, 1e-3, 0.5e-3]
+            .iter()
+            .map(|&a| {
+                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
+                    .unwrap()
+                    .polyarc()
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    /// `shape`'s world arcs at `pos`, turned by `t`.
+    fn placed(shape: &Polyarc, pos: Vec2, t: f64) -> Vec<WorldArc> {
+        let mut out = Vec::new();
+        WorldArc::place(shape, pos, t.cos(), t.sin(), &mut out);
+        out
+    }
+
+    /// The outline point of `arcs` whose outward normal is `n`.
+    fn surface_at(arcs: &[WorldArc], n: Vec2) -> Vec2 {
+        let w = arcs.iter().find(|w| w.contains(n)).unwrap();
+        w.c + n * w.r
+    }
 
     /// The bits of every field of a geometry (so that −0.0 and +0.0 differ).
     fn bits(g: &ContactGeometry) -> ([u64; 11], u8) {
@@ -379,28 +407,10 @@ mod tests {
     /// certifies, and never one it does not.
     #[test]
     fn lenses_in_lanes_are_the_scalar_lenses_bit_for_bit() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
-            .iter()
-            .map(|&a| {
-                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
-                    .unwrap()
-                    .polyarc()
-                    .unwrap()
-            })
-            .collect();
-        shapes.push(crate::shape::Polyarc::disc(0.7e-3).unwrap());
-        let place = |k: usize, pos: Vec2, t: f64| {
-            let mut out = Vec::new();
-            WorldArc::place(&shapes[k], pos, t.cos(), t.sin(), &mut out);
-            out
-        };
+        let mut rnd = xorshift(0x2545_f491_4f6c_dd1d);
+        let mut shapes = paper_ovals();
+        shapes.push(Polyarc::disc(0.7e-3).unwrap());
+        let place = |k: usize, pos: Vec2, t: f64| placed(&shapes[k], pos, t);
         let origin = Vec2::new(0.1037, 0.2113);
         let mut poses = Vec::new();
         let (mut discs, mut out_of_range) = (0, 0);
@@ -411,13 +421,9 @@ mod tests {
             let u = Vec2::new(dir.cos(), dir.sin());
             let a = place(ka, origin, ta);
             let b0 = place(kb, Vec2::ZERO, tb);
-            let at = |arcs: &[WorldArc], n: Vec2| {
-                let w = arcs.iter().find(|w| w.contains(n)).unwrap();
-                w.c + n * w.r
-            };
             let size = 2e-3 * f64::min([1.0, 0.5, 0.25, 0.35][kb], [1.0, 0.5, 0.25][ka]);
             let depth = size * 10f64.powf(-7.0 + 4.0 * rnd());
-            let cb = at(&a, u) - at(&b0, -u) - u * depth;
+            let cb = surface_at(&a, u) - surface_at(&b0, -u) - u * depth;
             let b = place(kb, cb, tb);
             let (ra, rb) = (shapes[ka].bounding_radius(), shapes[kb].bounding_radius());
             let (_, _, found) = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, None);
@@ -506,31 +512,9 @@ mod tests {
     /// over many steps is the same sum.
     #[test]
     fn kept_clearances_are_safe_and_used() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
-            .iter()
-            .map(|&a| {
-                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
-                    .unwrap()
-                    .polyarc()
-                    .unwrap()
-            })
-            .collect();
-        let place = |k: usize, pos: Vec2, t: f64| {
-            let mut out = Vec::new();
-            WorldArc::place(&shapes[k], pos, t.cos(), t.sin(), &mut out);
-            out
-        };
-        let at = |arcs: &[WorldArc], n: Vec2| {
-            let w = arcs.iter().find(|w| w.contains(n)).unwrap();
-            w.c + n * w.r
-        };
+        let mut rnd = xorshift(0x9e37_79b9_7f4a_7c15);
+        let shapes = paper_ovals();
+        let place = |k: usize, pos: Vec2, t: f64| placed(&shapes[k], pos, t);
         // the distance from `m` to the arcs of `arcs` but `own`, by sampling each arc
         let sampled = |arcs: &[WorldArc], own: usize, m: Vec2| {
             let mut near = f64::INFINITY;
@@ -554,7 +538,7 @@ mod tests {
             let b0 = place(kb, Vec2::ZERO, tb);
             let size = 2e-3 * f64::min([1.0, 0.5, 0.25][kb], [1.0, 0.5, 0.25][ka]);
             let depth = size * 10f64.powf(-6.0 + 3.0 * rnd());
-            let cb = at(&a, u) - at(&b0, -u) - u * depth;
+            let cb = surface_at(&a, u) - surface_at(&b0, -u) - u * depth;
             let b = place(kb, cb, tb);
             let (ra, rb) = (shapes[ka].bounding_radius(), shapes[kb].bounding_radius());
             let (_, _, found) = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, None);
@@ -650,29 +634,13 @@ mod tests {
     /// 10⁻¹³ m).
     #[test]
     fn clearances_are_the_distances_to_the_other_arcs() {
-        let mut seed = 0x1234_5678_9abc_def1u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
-            .iter()
-            .map(|&a| {
-                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
-                    .unwrap()
-                    .polyarc()
-                    .unwrap()
-            })
-            .collect();
+        let mut rnd = xorshift(0x1234_5678_9abc_def1);
+        let shapes = paper_ovals();
         let origin = Vec2::new(0.1037, 0.2113);
         let (mut inside, mut by_ends) = (0, 0);
         for n in 0..1_000 {
             let k = n % 3;
-            let mut arcs = Vec::new();
-            let t = rnd() * 6.3;
-            WorldArc::place(&shapes[k], origin, t.cos(), t.sin(), &mut arcs);
+            let arcs = placed(&shapes[k], origin, rnd() * 6.3);
             let own: [usize; LANES] = from_fn(|_| (rnd() * arcs.len() as f64) as usize);
             let reach = 1.5 * shapes[k].bounding_radius();
             let m: [Vec2; LANES] = from_fn(|_| {
@@ -737,32 +705,17 @@ mod tests {
     /// clearance) and refused (the other arcs tested again, a new clearance) in turn.
     #[test]
     fn a_kept_clearance_holds_only_while_the_motion_fits() {
-        let shapes: Vec<_> = [2e-3, 1e-3, 0.5e-3]
-            .iter()
-            .map(|&a| {
-                Oval::new(a, a / 2.0, EndArc::AreaPreserving)
-                    .unwrap()
-                    .polyarc()
-                    .unwrap()
-            })
-            .collect();
+        let shapes = paper_ovals();
         let origin = Vec2::new(0.1037, 0.2113);
         let mut tried = 0;
         for n in 0..60 {
             let (ka, kb) = (n % 3, (n / 3) % 3);
             let (ta, u) = (0.37 * n as f64, Vec2::new(0.0, 1.0));
-            let mut a = Vec::new();
-            WorldArc::place(&shapes[ka], origin, ta.cos(), ta.sin(), &mut a);
-            let mut b0 = Vec::new();
+            let a = placed(&shapes[ka], origin, ta);
             let tb = 1.1 + 0.23 * n as f64;
-            WorldArc::place(&shapes[kb], Vec2::ZERO, tb.cos(), tb.sin(), &mut b0);
-            let at = |arcs: &[WorldArc], n: Vec2| {
-                let w = arcs.iter().find(|w| w.contains(n)).unwrap();
-                w.c + n * w.r
-            };
-            let cb = at(&a, u) - at(&b0, -u) - u * 1e-6;
-            let mut b = Vec::new();
-            WorldArc::place(&shapes[kb], cb, tb.cos(), tb.sin(), &mut b);
+            let b0 = placed(&shapes[kb], Vec2::ZERO, tb);
+            let cb = surface_at(&a, u) - surface_at(&b0, -u) - u * 1e-6;
+            let b = placed(&shapes[kb], cb, tb);
             let (ra, rb) = (shapes[ka].bounding_radius(), shapes[kb].bounding_radius());
             let (_, _, found) = polyarc_polyarc_near_hinted(&a, origin, ra, &b, cb, rb, true, None);
             let Some((i, j)) = found else { continue };

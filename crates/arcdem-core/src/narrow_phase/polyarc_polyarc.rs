@@ -934,7 +934,7 @@ pub fn disc_disc(ca: Vec2, ra: f64, cb: Vec2, rb: f64, with_area: bool) -> Optio
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::shape::{EndArc, Oval};
 
@@ -951,7 +951,7 @@ mod tests {
     }
 
     /// Uniform numbers in [0, 1) from a xorshift generator seeded with `seed` (≠ 0).
-    fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
+    pub(crate) fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
         move || {
             seed ^= seed << 13;
             seed ^= seed >> 7;
