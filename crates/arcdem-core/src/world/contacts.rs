@@ -199,6 +199,38 @@ fn prefetch_line(p: *const i8) {
     unsafe { std::arch::x86_64::_mm_prefetch(p, std::arch::x86_64::_MM_HINT_T0) };
 }
 
+/// How many candidate pairs ahead the scan of [`World::certified_lenses`] asks for the lines
+/// of the pair arrays it reads (docs/performance.md, "Twelfth round").
+const SCAN_AHEAD: usize = 16;
+
+/// Ask the cache for slot `k`'s gap bound, packed force and kept clearance (a hint: no effect
+/// on any result; no bounds checks, as in [`World::prefetch_arcs`]: a slot past the end is a
+/// harmless address).
+#[inline(always)]
+fn prefetch_pair_arrays(k: usize, (gaps, pfs, clears): (&[PairGap], &[PairForce], &[LensClear])) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        prefetch_line(gaps.as_ptr().wrapping_add(k) as *const i8);
+        prefetch_line(pfs.as_ptr().wrapping_add(k) as *const i8);
+        prefetch_line(clears.as_ptr().wrapping_add(k) as *const i8);
+    }
+    let _ = (k, gaps, pfs, clears);
+}
+
+/// Ask the cache for the lines that the pair pass writes of slot `k` of a chunk: its record
+/// (two lines) and its spring (a hint, as [`prefetch_pair_arrays`]).
+#[inline(always)]
+fn prefetch_record((recs, hists): (*const ContactRecord, *const f64), k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let r = recs.wrapping_add(k) as *const i8;
+        prefetch_line(r);
+        prefetch_line(r.wrapping_add(std::mem::size_of::<ContactRecord>() - 1));
+        prefetch_line(hists.wrapping_add(k) as *const i8);
+    }
+    let _ = (recs, hists, k);
+}
+
 impl PairForce {
     /// The packed force of a pair's record (`hint` its lens or junction arcs for the next
     /// step), zero when inactive.
@@ -223,9 +255,10 @@ impl PairForce {
 impl World {
     /// Ask the cache for particle `i`'s world arcs (a hint: no effect on any result). The
     /// arcs of the pairs' second particles are read out of order (the arcs of OVAL10K's
-    /// 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2); how much the hint still gains is
-    /// not measured since the step was found to be bound by its instructions
-    /// (docs/performance.md, "Ninth round"). Called for the pairs the pass evaluates whose
+    /// 11 456 ovals, 4.4 MB, do not fit a core's 1 MB L2), and since the instructions per
+    /// step have fallen the step waits on such reads (docs/performance.md, "Twelfth round":
+    /// the loads of the pair arrays and the first particles' lens arcs, now asked for too,
+    /// were a third of the lens scan's time). Called for the pairs the pass evaluates whose
     /// arcs the lens kernel has not read (and for the kernel's own lanes a few ahead): the
     /// addresses are computed without bounds checks (a prefetch of any address is harmless,
     /// and `wrapping_add` computes one without touching memory).
@@ -281,6 +314,21 @@ impl World {
                 p.half_width.as_ptr().wrapping_add(i) as *const i8,
             ];
             lines.into_iter().for_each(prefetch_line);
+        }
+        let _ = i;
+    }
+
+    /// Ask the cache for what the scan of [`World::certified_lenses`] reads of a pair's second
+    /// particle `i`: its motion bound, bounding radius and position (a hint, as
+    /// [`World::prefetch_particle`]).
+    #[inline(always)]
+    fn prefetch_scan(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let p = &self.particles;
+            prefetch_line(self.motion.as_ptr().wrapping_add(i) as *const i8);
+            prefetch_line(p.bounding.as_ptr().wrapping_add(i) as *const i8);
+            prefetch_line(p.pos.as_ptr().wrapping_add(i) as *const i8);
         }
         let _ = i;
     }
@@ -505,6 +553,7 @@ impl World {
                 let mut lenses = lenses.iter().peekable();
                 let n = recs.len();
                 let (hists, gaps, pfs) = (&mut hists[..n], &mut gaps[..n], &mut pfs[..n]);
+                let written = (recs.as_ptr(), hists.as_ptr());
                 for (e, &off) in evaluate.iter().enumerate() {
                     let off = off as usize;
                     let k = c * PAIR_CHUNK + off;
@@ -525,6 +574,7 @@ impl World {
                             self.prefetch_arcs(next);
                         }
                         self.prefetch_particle(next);
+                        prefetch_record(written, ahead);
                     }
                     let (rec, hist) = (&mut recs[off], &mut hists[off]);
                     let (gap, pf) = (&mut gaps[off], &mut pfs[off]);
@@ -611,6 +661,10 @@ impl World {
         let (mut todo, mut todo_off): (ArrayVec<LensLane, PAIR_CHUNK>, ArrayVec<u16, PAIR_CHUNK>) =
             (ArrayVec::new(), ArrayVec::new());
         for (off, (gap, pf)) in gaps.iter().zip(pfs).enumerate() {
+            prefetch_pair_arrays(off + SCAN_AHEAD, (gaps, pfs, clears));
+            if let Some(&[_, b]) = pairs.get(first + off + SCAN_AHEAD) {
+                self.prefetch_scan(b as usize);
+            }
             let [a, b] = pairs[first + off];
             let (a, b) = (a as usize, b as usize);
             let moved = motion[a] + motion[b];
@@ -659,7 +713,9 @@ impl World {
             // other arcs are read only when a kept clearance no longer holds)
             let ahead = (LANES * k + PREFETCH_AHEAD).min(todo.len());
             for (x, &off) in todo[ahead..].iter().zip(&todo_off[ahead..]).take(LANES) {
-                self.prefetch_arc(pairs[first + off as usize][1] as usize, x.j);
+                let [a, b] = pairs[first + off as usize];
+                self.prefetch_arc(a as usize, x.i);
+                self.prefetch_arc(b as usize, x.j);
             }
             // a short last group repeats its last lane (whose answer is not used twice)
             let padded: [LensLane; LANES];
