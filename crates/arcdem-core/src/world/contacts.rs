@@ -505,9 +505,17 @@ impl World {
                     let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
                     let (xa, xb) = (p.pos[a], p.pos[b]);
                     let Some(g) = disc_disc(xa, p.bounding[a], xb, p.bounding[b], with_area) else {
-                        *rec = ContactRecord::default();
-                        *hist = 0.0;
-                        *pf = PairForce::default();
+                        // apart: no record, no spring, no force. A pair apart at the last step
+                        // too has them already (in this pass an inactive packed force goes with
+                        // a cleared record: a disc pair's geometry cannot fail; the list's
+                        // rebuild clears both, carrying only springs over), and its record's
+                        // lines are left untouched (docs/performance.md, "Twelfth round")
+                        if pf.active || *hist != 0.0 {
+                            *rec = ContactRecord::default();
+                            *hist = 0.0;
+                            *pf = PairForce::default();
+                        }
+                        debug_assert_eq!(*rec, ContactRecord::default());
                         continue;
                     };
                     let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
