@@ -217,18 +217,43 @@ fn prefetch_pair_arrays(k: usize, (gaps, pfs, clears): (&[PairGap], &[PairForce]
     let _ = (k, gaps, pfs, clears);
 }
 
-/// Ask the cache for the lines that the pair pass writes of slot `k` of a chunk: its record
-/// (two lines) and its spring (a hint, as [`prefetch_pair_arrays`]).
+/// Ask the cache for every 64-byte line of the `bytes` bytes from `p` (a hint; `p` need not
+/// start a line, and no byte is read).
 #[inline(always)]
-fn prefetch_record((recs, hists): (*const ContactRecord, *const f64), k: usize) {
+fn prefetch_bytes(p: *const i8, bytes: usize) {
     #[cfg(target_arch = "x86_64")]
     {
-        let r = recs.wrapping_add(k) as *const i8;
-        prefetch_line(r);
-        prefetch_line(r.wrapping_add(std::mem::size_of::<ContactRecord>() - 1));
-        prefetch_line(hists.wrapping_add(k) as *const i8);
+        let skew = p as usize & 63;
+        let (first, end) = (p.wrapping_sub(skew), skew + bytes);
+        let mut off = 0;
+        while off < end {
+            prefetch_line(first.wrapping_add(off));
+            off += 64;
+        }
     }
-    let _ = (recs, hists, k);
+    let _ = (p, bytes);
+}
+
+/// Ask the cache for one world arc's lines (a hint, as [`prefetch_bytes`]).
+#[inline(always)]
+fn prefetch_arc_at(p: *const crate::narrow_phase::WorldArc) {
+    prefetch_bytes(
+        p as *const i8,
+        std::mem::size_of::<crate::narrow_phase::WorldArc>(),
+    );
+}
+
+/// Ask the cache for the lines that the pair pass writes of slot `k` of a chunk: its record
+/// (88 bytes: two lines or three) and its spring (a hint, as [`prefetch_pair_arrays`]).
+#[inline(always)]
+fn prefetch_record((recs, hists): (*const ContactRecord, *const f64), k: usize) {
+    prefetch_bytes(
+        recs.wrapping_add(k) as *const i8,
+        std::mem::size_of::<ContactRecord>(),
+    );
+    #[cfg(target_arch = "x86_64")]
+    prefetch_line(hists.wrapping_add(k) as *const i8);
+    let _ = (hists, k);
 }
 
 impl PairForce {
@@ -267,31 +292,15 @@ impl World {
         self.prefetch_arc_range(i * self.arc_stride, self.arc_stride);
     }
 
-    /// Ask the cache for arc `k` of particle `i` alone (a hint, as [`World::prefetch_arcs`]):
-    /// what the lens kernel reads of a body whose lens has a kept clearance.
-    #[inline]
-    fn prefetch_arc(&self, i: usize, k: usize) {
-        self.prefetch_arc_range(i * self.arc_stride + k, 1);
-    }
-
     /// Every 64-byte line of the world arcs `first..first + count` (the block need not start
     /// on a line).
     #[inline]
     fn prefetch_arc_range(&self, first: usize, count: usize) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            // a world of discs places no arcs (and never comes here: `disc_pairs`)
-            let bytes = count * std::mem::size_of::<crate::narrow_phase::WorldArc>();
-            let base = self.arcs.as_ptr().wrapping_add(first) as *const i8;
-            let skew = base as usize & 63;
-            let (first, end) = (base.wrapping_sub(skew), skew + bytes);
-            let mut off = 0;
-            while off < end {
-                prefetch_line(first.wrapping_add(off));
-                off += 64;
-            }
-        }
-        let _ = (first, count);
+        // a world of discs places no arcs (and never comes here: `disc_pairs`)
+        prefetch_bytes(
+            self.arcs.as_ptr().wrapping_add(first) as *const i8,
+            count * std::mem::size_of::<crate::narrow_phase::WorldArc>(),
+        );
     }
 
     /// Ask the cache for what the pair pass reads of particle `i` (a hint: no effect on any
@@ -510,7 +519,8 @@ impl World {
                         // a cleared record: a disc pair's geometry cannot fail; the list's
                         // rebuild clears both, carrying only springs over), and its record's
                         // lines are left untouched (docs/performance.md, "Twelfth round")
-                        if pf.active || *hist != 0.0 {
+                        // (the spring's bits: a −0.0 spring is cleared to +0.0, as before)
+                        if pf.active || hist.to_bits() != 0 {
                             *rec = ContactRecord::default();
                             *hist = 0.0;
                             *pf = PairForce::default();
@@ -717,13 +727,12 @@ impl World {
             todo_off.push(off as u16);
         }
         for (k, (group, offs)) in todo.chunks(LANES).zip(todo_off.chunks(LANES)).enumerate() {
-            // the second bodies' lens arcs a few lenses ahead (the first's come in order; the
-            // other arcs are read only when a kept clearance no longer holds)
+            // both bodies' lens arcs a few lenses ahead (the other arcs are read only when a
+            // kept clearance no longer holds); a hint out of range asks for a harmless address
             let ahead = (LANES * k + PREFETCH_AHEAD).min(todo.len());
-            for (x, &off) in todo[ahead..].iter().zip(&todo_off[ahead..]).take(LANES) {
-                let [a, b] = pairs[first + off as usize];
-                self.prefetch_arc(a as usize, x.i);
-                self.prefetch_arc(b as usize, x.j);
+            for x in todo[ahead..].iter().take(LANES) {
+                prefetch_arc_at(x.a.as_ptr().wrapping_add(x.i));
+                prefetch_arc_at(x.b.as_ptr().wrapping_add(x.j));
             }
             // a short last group repeats its last lane (whose answer is not used twice)
             let padded: [LensLane; LANES];

@@ -130,7 +130,9 @@ pub struct World {
     pub step_index: u64,
     /// Candidate pairs.
     pub neighbours: VerletList,
-    /// Contact records aligned with `neighbours.pairs`.
+    /// Contact records aligned with `neighbours.pairs`, as the last step found them (a record
+    /// written here by a caller may outlast the next step: the pair passes leave the records
+    /// of pairs that stay apart untouched).
     pub contacts: Vec<ContactRecord>,
     /// Shared so that the pair pass can hold it beside `&mut self` (see `particle_contacts`).
     law: std::sync::Arc<dyn ContactLaw>,
