@@ -310,21 +310,19 @@ impl World {
     /// core's caches between two uses. No bounds checks, as in `prefetch_arcs`.
     #[inline]
     fn prefetch_particle(&self, i: usize) {
+        // the scan's three lines, then the four the pair's law reads
+        self.prefetch_scan(i);
         #[cfg(target_arch = "x86_64")]
         {
             let p = &self.particles;
             let lines = [
-                self.motion.as_ptr().wrapping_add(i) as *const i8,
-                p.pos.as_ptr().wrapping_add(i) as *const i8,
                 p.vel.as_ptr().wrapping_add(i) as *const i8,
                 p.omega.as_ptr().wrapping_add(i) as *const i8,
                 p.mass.as_ptr().wrapping_add(i) as *const i8,
-                p.bounding.as_ptr().wrapping_add(i) as *const i8,
                 p.half_width.as_ptr().wrapping_add(i) as *const i8,
             ];
             lines.into_iter().for_each(prefetch_line);
         }
-        let _ = i;
     }
 
     /// Ask the cache for what the scan of [`World::certified_lenses`] reads of a pair's second
