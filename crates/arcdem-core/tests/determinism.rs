@@ -230,16 +230,18 @@ fn a_particle_moved_across_the_bounding_gap_is_seen_by_the_pair_skip() {
     }
 }
 
-/// A world of discs takes its own pair pass (no shape lookups, no motion bounds, no arcs); a
-/// world whose shape list also holds an oval takes the general one, which reaches disc pairs
-/// through the shape lookup. Both give the same state bit for bit on 1 and 2 threads, with
+/// A world of discs takes its own step (its pair pass with no shape lookups, no motion bounds,
+/// no arcs, fused with the force sums and the integration into one sweep: world/fused.rs);
+/// exhaustive, it takes the classic step with the disc pair pass; a world whose shape list
+/// also holds an oval takes the general one, which reaches disc pairs through the shape
+/// lookup. All give the same state bit for bit on 1 to 4 threads, with
 /// the linear law (no areas) and the overlap-area law (lens areas), through a pour of 600
 /// discs onto walls with rebuilds (over a thousand pairs: several chunks of the pass); and
 /// the linear-law state is the one the code before the disc pass gave ([`DISC_GOLDEN_HASH`]).
 #[test]
 fn the_disc_pair_pass_is_the_general_path_bit_for_bit() {
     let run = |law: LawSpec, unused_oval: bool, threads: usize| {
-        on_threads(threads, || disc_pour(law, unused_oval))
+        on_threads(threads, || disc_pour(law, unused_oval, false))
     };
     // stiff enough for 1 m/s impacts of steel discs (the default 10⁵ N/m² is not)
     let linear = arcdem_core::contact::law::LinearSpringDashpot {
@@ -255,7 +257,17 @@ fn the_disc_pair_pass_is_the_general_path_bit_for_bit() {
         let name = format!("{law:?}");
         let fast = run(law.clone(), false, 1);
         assert_eq!(fast, run(law.clone(), true, 2), "{name}: the general path");
-        assert_eq!(fast, run(law.clone(), false, 2), "{name}: 2 threads");
+        let classic = on_threads(2, || disc_pour(law.clone(), false, true));
+        assert_eq!(fast, classic, "{name}: the classic step (exhaustive)");
+        // a world of discs steps as stripes, one per thread, with deferred particles at
+        // their edges (world/fused.rs): 2, 3 and 4 stripes of the 30 rows of 20
+        for threads in 2..=4 {
+            assert_eq!(
+                fast,
+                run(law.clone(), false, threads),
+                "{name}: {threads} threads"
+            );
+        }
         if matches!(law, LawSpec::Linear(_)) {
             let last = *fast.0.last().unwrap();
             assert_eq!(
@@ -273,7 +285,7 @@ const DISC_GOLDEN_HASH: u64 = 0x174a_71f1_11ff_2366;
 /// 600 discs of radii 2 and 1.9 mm on a touching checkerboard, with random velocities and
 /// spins, settling onto a floor between two walls for 20 000 steps: the state hash every 1 000 steps,
 /// and the contact records at the end.
-fn disc_pour(law: LawSpec, unused_oval: bool) -> (Vec<u64>, Vec<String>) {
+fn disc_pour(law: LawSpec, unused_oval: bool, exhaustive: bool) -> (Vec<u64>, Vec<String>) {
     let mut shapes: Vec<_> = [2e-3, 1.9e-3]
         .map(|r| arcdem_core::shape::Polyarc::disc(r).unwrap())
         .to_vec();
@@ -281,6 +293,7 @@ fn disc_pour(law: LawSpec, unused_oval: bool) -> (Vec<u64>, Vec<String>) {
         shapes.push(oval(2e-3));
     }
     let mut w = World::new(shapes, law.build().unwrap(), settling_params());
+    w.set_exhaustive(exhaustive);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     for r in 0..30 {
         for c in 0..20 {

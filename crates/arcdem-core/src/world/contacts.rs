@@ -100,6 +100,13 @@ struct WallSum {
     first_failure: Option<usize>,
 }
 
+/// What the state checks take from each wall after its sums, in wall order: the deepest
+/// overlap (depth ratio, particle), the failed geometries and the first particle that failed.
+#[derive(Clone, Debug, Default)]
+pub(super) struct WallChecks {
+    walls: Vec<((f64, usize), u64, Option<usize>)>,
+}
+
 /// The particle–wall candidates: the slots i·nw + w (sorted) whose wall was within the
 /// particle's bounding radius plus the skin s at the positions of the last neighbour-list build.
 ///
@@ -172,17 +179,17 @@ const WALL_CHUNK: usize = 32;
 
 /// What the pair pass reports: the worst depth ratio and its pair slot, the failed
 /// geometries and the first failed slot (`usize::MAX` for none).
-type PassSummary = (f64, usize, u64, usize);
+pub(super) type PassSummary = (f64, usize, u64, usize);
 
 /// The summary of no pairs.
-const NO_PAIRS: PassSummary = (0.0, usize::MAX, 0, usize::MAX);
+pub(super) const NO_PAIRS: PassSummary = (0.0, usize::MAX, 0, usize::MAX);
 
 /// Two summaries as one: the larger ratio (ties to the lower slot), the failures summed, the
 /// lower first failure. Associative and commutative (for ratios that are not NaN; a NaN
 /// ratio is never taken over a number, and a NaN depth stops the step anyway), so the result
 /// does not depend on how the pairs were split between threads.
 #[inline]
-fn merge_summaries(x: PassSummary, y: PassSummary) -> PassSummary {
+pub(super) fn merge_summaries(x: PassSummary, y: PassSummary) -> PassSummary {
     let worst = if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
         (y.0, y.1)
     } else {
@@ -467,11 +474,17 @@ impl World {
             self.pair_clear = clears;
             s
         };
-        let (worst_ratio, worst_slot, failed, first_failed) = summary;
         self.contacts = contacts;
         self.history = history;
         self.pair_gap = gaps;
         self.pair_force = forces;
+        self.set_pair_checks(summary);
+    }
+
+    /// What the state checks take from the pair pass: its failed geometries, the first of
+    /// them, and the deepest overlap (walls join later: [`World::join_wall_checks`]).
+    pub(super) fn set_pair_checks(&mut self, summary: PassSummary) {
+        let (worst_ratio, worst_slot, failed, first_failed) = summary;
         self.failures_now = failed;
         self.first_failure_now = (first_failed != usize::MAX).then(|| {
             let [a, b] = self.neighbours.pairs[first_failed];
@@ -496,45 +509,58 @@ impl World {
         history: &mut [f64],
         forces: &mut [PairForce],
     ) -> PassSummary {
-        let pairs = &self.neighbours.pairs;
-        let p = &self.particles;
-        let with_area = law.needs_area();
         contacts
             .par_chunks_mut(PAIR_CHUNK)
             .zip(history.par_chunks_mut(PAIR_CHUNK))
             .zip(forces.par_chunks_mut(PAIR_CHUNK))
             .enumerate()
             .map(|(c, ((recs, hists), pfs))| {
-                let mut acc = NO_PAIRS;
-                let chunk = recs.iter_mut().zip(hists.iter_mut()).zip(pfs.iter_mut());
-                for (off, ((rec, hist), pf)) in chunk.enumerate() {
-                    let k = c * PAIR_CHUNK + off;
-                    let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
-                    let (xa, xb) = (p.pos[a], p.pos[b]);
-                    let Some(g) = disc_disc(xa, p.bounding[a], xb, p.bounding[b], with_area) else {
-                        // apart: no record, no spring, no force. A pair apart at the last step
-                        // too has them already (in this pass an inactive packed force goes with
-                        // a cleared record: a disc pair's geometry cannot fail; the list's
-                        // rebuild clears both, carrying only springs over), and its record's
-                        // lines are left untouched (docs/performance.md, "Twelfth round")
-                        // (the spring's bits: a −0.0 spring is cleared to +0.0, as before)
-                        if pf.active || hist.to_bits() != 0 {
-                            *rec = ContactRecord::default();
-                            *hist = 0.0;
-                            *pf = PairForce::default();
-                        }
-                        debug_assert_eq!(*rec, ContactRecord::default());
-                        continue;
-                    };
-                    let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
-                    *pf = PairForce::of(&r, xa, xb, ArcHint::None);
-                    *rec = r;
-                    *hist = h;
-                    acc = merge_summaries(acc, (ratio, k, 0, usize::MAX));
-                }
-                acc
+                self.disc_pair_run(law, c * PAIR_CHUNK, (recs, hists, pfs))
             })
             .reduce(|| NO_PAIRS, merge_summaries)
+    }
+
+    /// The disc pairs of slots `first..first + recs.len()`, in slot order: their records,
+    /// springs and packed forces, and their summary. Shared by the disc pair pass and the
+    /// fused step of a world of discs ([`World::fused_disc_step`]): the same operations.
+    #[inline]
+    pub(super) fn disc_pair_run<L: ContactLaw + ?Sized>(
+        &self,
+        law: &L,
+        first: usize,
+        (recs, hists, pfs): (&mut [ContactRecord], &mut [f64], &mut [PairForce]),
+    ) -> PassSummary {
+        let pairs = &self.neighbours.pairs;
+        let p = &self.particles;
+        let with_area = law.needs_area();
+        let mut acc = NO_PAIRS;
+        let chunk = recs.iter_mut().zip(hists.iter_mut()).zip(pfs.iter_mut());
+        for (off, ((rec, hist), pf)) in chunk.enumerate() {
+            let k = first + off;
+            let (a, b) = (pairs[k][0] as usize, pairs[k][1] as usize);
+            let (xa, xb) = (p.pos[a], p.pos[b]);
+            let Some(g) = disc_disc(xa, p.bounding[a], xb, p.bounding[b], with_area) else {
+                // apart: no record, no spring, no force. A pair apart at the last step
+                // too has them already (in this pass an inactive packed force goes with
+                // a cleared record: a disc pair's geometry cannot fail; the list's
+                // rebuild clears both, carrying only springs over), and its record's
+                // lines are left untouched (docs/performance.md, "Twelfth round")
+                // (the spring's bits: a −0.0 spring is cleared to +0.0, as before)
+                if pf.active || hist.to_bits() != 0 {
+                    *rec = ContactRecord::default();
+                    *hist = 0.0;
+                    *pf = PairForce::default();
+                }
+                debug_assert_eq!(*rec, ContactRecord::default());
+                continue;
+            };
+            let (r, h, ratio) = self.contact_of(a, b, &g, *hist, law);
+            *pf = PairForce::of(&r, xa, xb, ArcHint::None);
+            *rec = r;
+            *hist = h;
+            acc = merge_summaries(acc, (ratio, k, 0, usize::MAX));
+        }
+        acc
     }
 
     /// The pair pass of a world with polyarcs: skips the pairs still provably apart
@@ -780,14 +806,17 @@ impl World {
     /// not a candidate is provably farther from every wall than its bounding radius, where
     /// [`World::wall_contact`] would return no contact and a zero spring, so the results are
     /// those of evaluating every particle × wall slot.
-    pub(super) fn wall_contacts(&mut self) {
+    ///
+    /// Returns what the state checks take from the walls (the deepest wall overlap, the failed
+    /// wall geometries), for [`World::join_wall_checks`] to join to the pair pass's.
+    pub(super) fn wall_contacts(&mut self) -> WallChecks {
         let n = self.particles.len();
         let nw = self.walls.len();
         self.wall_history.resize(n * nw, 0.0);
         if nw == 0 {
             self.wall_contacts.clear();
             self.wall_list = WallList::default();
-            return;
+            return WallChecks::default();
         }
         if self.exhaustive
             || self
@@ -832,20 +861,32 @@ impl World {
                 a.first_failure.get_or_insert(i);
             }
         }
+        let mut checks = WallChecks::default();
         for (w, a) in acc.iter().enumerate() {
-            if a.deepest.0 > self.max_depth_ratio.0 {
-                self.max_depth_ratio = a.deepest;
-            }
-            self.failures_now += a.failures;
-            if let (None, Some(i)) = (self.first_failure_now, a.first_failure) {
-                self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));
-            }
+            checks.walls.push((a.deepest, a.failures, a.first_failure));
             let wall = &mut self.walls[w];
             wall.force = a.force;
             wall.normal_stiffness_sum = a.kn;
             wall.tangential_stiffness_sum = a.kt;
             wall.normal_damping_sum = a.cn;
             wall.contacts = a.count;
+        }
+        checks
+    }
+
+    /// The walls' part of the state checks joined to the pair pass's (which the pair pass
+    /// has just set): the deepest overlap over the pairs, then the walls in order (a wall
+    /// takes it only when strictly deeper), the failed geometries summed, and the first failure
+    /// the pairs' if any, else the first wall's.
+    pub(super) fn join_wall_checks(&mut self, checks: WallChecks) {
+        for (w, (deepest, failures, first_failure)) in checks.walls.into_iter().enumerate() {
+            if deepest.0 > self.max_depth_ratio.0 {
+                self.max_depth_ratio = deepest;
+            }
+            self.failures_now += failures;
+            if let (None, Some(i)) = (self.first_failure_now, first_failure) {
+                self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));
+            }
         }
     }
 
@@ -895,7 +936,9 @@ impl World {
 /// wall contacts of the wall list. Borrowed beside the particles, whose pass sums and
 /// integrates each particle at once.
 pub(super) struct ForceGather<'a> {
+    /// The packed forces of slots `first_pair..first_pair + pairs.len()`.
     pub(super) pairs: &'a [PairForce],
+    pub(super) first_pair: usize,
     pub(super) adjacency: &'a [u32],
     pub(super) start: &'a [u32],
     pub(super) walls: &'a [WallContact],
@@ -912,7 +955,7 @@ impl ForceGather<'_> {
             // every pair, active or not (an inactive one adds ±0.0: see [`PairForce`]), the
             // side chosen by index and sign: no data-dependent branch
             for &e in &self.adjacency[self.start[i] as usize..self.start[i + 1] as usize] {
-                let c = &self.pairs[(e >> 1) as usize];
+                let c = &self.pairs[(e >> 1) as usize - self.first_pair];
                 let side = (e & 1) as usize;
                 // ×(−1) negates exactly, as −F does (but for a NaN's sign bit: such a step
                 // stops at the non-finite check anyway)

@@ -14,6 +14,7 @@ mod checks;
 mod contacts;
 mod diagnostics;
 mod dispatch;
+mod fused;
 pub mod particles;
 pub mod state;
 mod timing;
@@ -182,6 +183,8 @@ pub struct World {
     first_failure_now: Option<(usize, Contactee)>,
     /// The stages' times, while timing is on ([`World::set_phase_timing`]).
     phase_times: Option<PhaseTimes>,
+    /// The fused step's second set of kinematic arrays (scratch, never saved).
+    spare: fused::Spare,
 }
 
 impl World {
@@ -222,6 +225,7 @@ impl World {
             failures_now: 0,
             first_failure_now: None,
             phase_times: None,
+            spare: fused::Spare::default(),
         }
     }
 
@@ -247,7 +251,9 @@ impl World {
     /// With `true`, every step evaluates every candidate pair and every particle × wall slot:
     /// no pair is skipped for being provably apart and no particle for being provably far
     /// from the walls. The results are the same bit for bit (that is what the shortcuts
-    /// promise, and what the tests check with this switch); only slower.
+    /// promise, and what the tests check with this switch); only slower. A world of discs
+    /// then also takes the classic step (pair pass, walls, integration as separate passes)
+    /// instead of the fused sweep: the reference the sweep is tested against.
     pub fn set_exhaustive(&mut self, on: bool) {
         self.exhaustive = on;
     }
@@ -339,16 +345,26 @@ impl World {
         laps.lap(self, StepStage::PlaceArcs);
         self.update_neighbours(); // Verlet list, rebuilt when a particle moved > skin/2
         laps.lap(self, StepStage::Neighbours);
-        self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
-        laps.lap(self, StepStage::Pairs);
-        self.wall_contacts(); // narrow phase + contact law, per particle and wall
-        laps.lap(self, StepStage::Walls);
-        self.geometry_failures += self.failures_now; // overlaps whose geometry failed
-        self.move_walls(); // servo control and prescribed wall motion
-                           // per particle, in one parallel pass: contacts + walls + gravity + external loads,
-                           // then local damping and central differences, and the scan for the state checks
-        let scan = self.sum_forces_and_integrate();
-        laps.lap(self, StepStage::Integrate);
+        let scan = if self.all_discs && !self.exhaustive {
+            // a world of discs: the same stages fused into one sweep over the particles
+            // (walls first, then pairs, force sums and integration block by block: fused.rs)
+            let scan = self.fused_disc_step(&mut laps);
+            self.geometry_failures += self.failures_now;
+            scan
+        } else {
+            self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
+            laps.lap(self, StepStage::Pairs);
+            let walls = self.wall_contacts(); // narrow phase + contact law, per particle and wall
+            self.join_wall_checks(walls);
+            laps.lap(self, StepStage::Walls);
+            self.geometry_failures += self.failures_now; // overlaps whose geometry failed
+            self.move_walls(); // servo control and prescribed wall motion
+                               // per particle, in one parallel pass: contacts + walls + gravity + external loads,
+                               // then local damping and central differences, and the scan for the state checks
+            let scan = self.sum_forces_and_integrate();
+            laps.lap(self, StepStage::Integrate);
+            scan
+        };
         self.time += self.params.dt;
         self.step_index += 1;
         let checked = self.check_scanned(scan); // non-finite, escaped, failed geometries, runaway overlaps
@@ -410,14 +426,10 @@ impl World {
     /// scan the new state for the checks (the walls have moved already: the escape check is
     /// against their new positions).
     fn sum_forces_and_integrate(&mut self) -> checks::StateScan {
-        let dt = self.params.dt;
-        let g = self.params.gravity;
-        let alpha = self.params.local_damping;
-        let mode = self.params.damping_mode;
-        let frame = self.params.damping_frame;
-        let walls = &self.walls;
+        let stepper = Stepper::of(&self.params, &self.walls);
         let gather = contacts::ForceGather {
             pairs: &self.pair_force,
+            first_pair: 0,
             adjacency: &self.adjacency,
             start: &self.adjacency_start,
             walls: &self.wall_contacts,
@@ -438,23 +450,22 @@ impl World {
             .with_min_len(MIN_CHUNK)
             .enumerate()
             .map(|(i, ((force, (torque, nc)), ((x, v), (th, w))))| {
-                let (fs, ms, count) = gather.at(i);
-                *force = fs + g * mass[i] + ext[i];
-                let ms = ms + ext_torque[i];
-                *torque = ms;
-                *nc = count;
-                let (mut f, mut m) = (*force, ms);
-                if alpha > 0.0 && mode.applies(count) {
-                    let u = *v - frame.at(*x);
-                    f.x += local_damping_force(alpha, f.x, u.x);
-                    f.y += local_damping_force(alpha, f.y, u.y);
-                    m += local_damping_force(alpha, m, *w);
-                }
-                *v += f * (dt / mass[i]);
-                *x += *v * dt;
-                *w += m * dt / inertia[i];
-                *th += *w * dt;
-                checks::StateScan::of(i, *x, *v, *w, *th, walls)
+                let loads = Loads {
+                    mass: mass[i],
+                    inertia: inertia[i],
+                    force: ext[i],
+                    torque: ext_torque[i],
+                };
+                let old = Kinematics {
+                    x: *x,
+                    v: *v,
+                    th: *th,
+                    w: *w,
+                };
+                let (new, sums, scan) = stepper.advance(i, gather.at(i), loads, old);
+                (*x, *v, *th, *w) = (new.x, new.v, new.th, new.w);
+                (*force, *torque, *nc) = sums;
+                scan
             })
             .reduce(checks::StateScan::default, checks::StateScan::merge)
     }
@@ -465,5 +476,83 @@ impl World {
             w.update_velocity(dt);
             w.advance(dt);
         }
+    }
+}
+
+/// A particle's pose and velocities (m, m/s, rad, rad/s).
+#[derive(Clone, Copy, Debug)]
+struct Kinematics {
+    x: Vec2,
+    v: Vec2,
+    th: f64,
+    w: f64,
+}
+
+/// A particle's mass, inertia and external loads.
+#[derive(Clone, Copy, Debug)]
+struct Loads {
+    mass: f64,
+    inertia: f64,
+    force: Vec2,
+    torque: f64,
+}
+
+/// One particle's force sum and time step, as every integration pass takes it (the classic
+/// pass and the fused step of a world of discs: the same operations, the same bits).
+#[derive(Clone, Copy)]
+struct Stepper<'a> {
+    dt: f64,
+    gravity: Vec2,
+    alpha: f64,
+    mode: LocalDamping,
+    frame: VelocityField,
+    walls: &'a [Wall],
+}
+
+impl<'a> Stepper<'a> {
+    fn of(params: &WorldParams, walls: &'a [Wall]) -> Self {
+        Stepper {
+            dt: params.dt,
+            gravity: params.gravity,
+            alpha: params.local_damping,
+            mode: params.damping_mode,
+            frame: params.damping_frame,
+            walls,
+        }
+    }
+
+    /// Particle `i` with its contact sums `(fs, ms, count)`: the new kinematics (local
+    /// damping, then central differences), its unbalanced force and torque (before damping)
+    /// and contact count, and the scan of its new state.
+    #[inline(always)]
+    fn advance(
+        &self,
+        i: usize,
+        (fs, ms, count): (Vec2, f64, u32),
+        loads: Loads,
+        old: Kinematics,
+    ) -> (Kinematics, (Vec2, f64, u32), checks::StateScan) {
+        let Kinematics {
+            mut x,
+            mut v,
+            mut th,
+            mut w,
+        } = old;
+        let force = fs + self.gravity * loads.mass + loads.force;
+        let ms = ms + loads.torque;
+        let (mut f, mut m) = (force, ms);
+        if self.alpha > 0.0 && self.mode.applies(count) {
+            let u = v - self.frame.at(x);
+            f.x += local_damping_force(self.alpha, f.x, u.x);
+            f.y += local_damping_force(self.alpha, f.y, u.y);
+            m += local_damping_force(self.alpha, m, w);
+        }
+        let dt = self.dt;
+        v += f * (dt / loads.mass);
+        x += v * dt;
+        w += m * dt / loads.inertia;
+        th += w * dt;
+        let scan = checks::StateScan::of(i, x, v, w, th, self.walls);
+        (Kinematics { x, v, th, w }, (force, ms, count), scan)
     }
 }

@@ -103,6 +103,24 @@ impl Laps {
         Laps(world.phase_times.is_some().then(Instant::now))
     }
 
+    /// The time since the previous lap (s; `None` when timing is off), the clock restarted:
+    /// for a stage timed while the world is borrowed, added later with [`Laps::add`].
+    #[inline]
+    pub(super) fn split(&mut self) -> Option<f64> {
+        let t0 = self.0?;
+        let t1 = Instant::now();
+        self.0 = Some(t1);
+        Some((t1 - t0).as_secs_f64())
+    }
+
+    /// Add a [`Laps::split`] to a stage.
+    #[inline]
+    pub(super) fn add(world: &mut World, stage: StepStage, split: Option<f64>) {
+        if let (Some(dt), Some(times)) = (split, world.phase_times.as_mut()) {
+            times.totals.0[stage as usize] += dt;
+        }
+    }
+
     #[inline]
     pub(super) fn lap(&mut self, world: &mut World, stage: StepStage) {
         if let (Some(t0), Some(times)) = (self.0, world.phase_times.as_mut()) {
