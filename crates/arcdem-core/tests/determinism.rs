@@ -234,7 +234,9 @@ fn a_particle_moved_across_the_bounding_gap_is_seen_by_the_pair_skip() {
 /// no arcs, fused with the force sums and the integration into one sweep: world/fused.rs);
 /// exhaustive, it takes the classic step with the disc pair pass; a world whose shape list
 /// also holds an oval takes the general one, which reaches disc pairs through the shape
-/// lookup. All give the same state bit for bit on 1 to 4 threads, with
+/// lookup. All give the same state bit for bit (the sweep on 1 to 4 threads, the others on 2;
+/// every stripe count on one thread, with every output compared, is a unit test in
+/// world/fused.rs), with
 /// the linear law (no areas) and the overlap-area law (lens areas), through a pour of 600
 /// discs onto walls with rebuilds (over a thousand pairs: several chunks of the pass); and
 /// the linear-law state is the one the code before the disc pass gave ([`DISC_GOLDEN_HASH`]).

@@ -441,18 +441,19 @@ impl World {
     /// The narrow phase and the law for every candidate pair. The pass is compiled once per
     /// law the code ships with a fast path for (the law's type known, its force inlined) and
     /// once for any other law behind the trait object: the same operations, the same bits.
-    pub(super) fn particle_contacts(&mut self) {
+    /// Returns the pass's part of the state checks, for [`World::set_checks`].
+    pub(super) fn particle_contacts(&mut self) -> PassSummary {
         let law = std::sync::Arc::clone(&self.law);
         if let Some(l) = law.as_linear() {
-            self.pair_pass(l);
+            self.pair_pass(l)
         } else if let Some(l) = law.as_overlap_area() {
-            self.pair_pass(l);
+            self.pair_pass(l)
         } else {
-            self.pair_pass(law.as_ref());
+            self.pair_pass(law.as_ref())
         }
     }
 
-    fn pair_pass<L: ContactLaw + ?Sized>(&mut self, law: &L) {
+    fn pair_pass<L: ContactLaw + ?Sized>(&mut self, law: &L) -> PassSummary {
         let mut contacts = std::mem::take(&mut self.contacts);
         let mut history = std::mem::take(&mut self.history);
         let mut gaps = std::mem::take(&mut self.pair_gap);
@@ -478,12 +479,14 @@ impl World {
         self.history = history;
         self.pair_gap = gaps;
         self.pair_force = forces;
-        self.set_pair_checks(summary);
+        summary
     }
 
-    /// What the state checks take from the pair pass: its failed geometries, the first of
-    /// them, and the deepest overlap (walls join later: [`World::join_wall_checks`]).
-    pub(super) fn set_pair_checks(&mut self, summary: PassSummary) {
+    /// What the state checks take from the contacts of a step: the pairs' failed geometries,
+    /// the first of them and the deepest overlap, then the walls', in wall order: a wall takes
+    /// the deepest overlap only when strictly deeper, its failures are added, and the first
+    /// failure is the pairs' if any, else the first wall's.
+    pub(super) fn set_checks(&mut self, summary: PassSummary, walls: WallChecks) {
         let (worst_ratio, worst_slot, failed, first_failed) = summary;
         self.failures_now = failed;
         self.first_failure_now = (first_failed != usize::MAX).then(|| {
@@ -495,9 +498,19 @@ impl World {
         } else {
             (worst_ratio, self.neighbours.pairs[worst_slot][0] as usize)
         };
+        for (w, (deepest, failures, first_failure)) in walls.walls.into_iter().enumerate() {
+            if deepest.0 > self.max_depth_ratio.0 {
+                self.max_depth_ratio = deepest;
+            }
+            self.failures_now += failures;
+            if let (None, Some(i)) = (self.first_failure_now, first_failure) {
+                self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));
+            }
+        }
     }
 
-    /// The pair pass of a world of discs: disc–disc geometry straight from the centres and
+    /// The pair pass of a world of discs in the classic step (exhaustive; the fused sweep runs
+    /// the same loop, [`World::disc_pair_run`], block by block): disc–disc geometry straight from the centres and
     /// radii, the law, the records, in one loop per chunk. What [`World::pair_contact`] does
     /// for two discs, by the same operations: the same bits. This pass keeps no gap bounds
     /// (in the general pass a disc pair may carry one, from its bounding circles) nor lenses,
@@ -808,7 +821,7 @@ impl World {
     /// those of evaluating every particle × wall slot.
     ///
     /// Returns what the state checks take from the walls (the deepest wall overlap, the failed
-    /// wall geometries), for [`World::join_wall_checks`] to join to the pair pass's.
+    /// wall geometries), for [`World::set_checks`].
     pub(super) fn wall_contacts(&mut self) -> WallChecks {
         let n = self.particles.len();
         let nw = self.walls.len();
@@ -839,8 +852,9 @@ impl World {
             });
         self.wall_contacts = wall_contacts;
         // resultant and stiffness sums per wall, in particle order; the deepest wall overlap
-        // joins the runaway check (per wall in particle order, then over the walls: the same
-        // tie-breaking as a wall-by-wall scan), and failed wall geometries the failure count
+        // for the runaway check (per wall in particle order, then over the walls in
+        // `set_checks`: the same tie-breaking as a wall-by-wall scan), and the failed wall
+        // geometries for the failure count
         let mut acc = vec![WallSum::default(); nw];
         for (k, &slot) in self.wall_list.slots.iter().enumerate() {
             let (i, w) = (slot as usize / nw, slot as usize % nw);
@@ -872,22 +886,6 @@ impl World {
             wall.contacts = a.count;
         }
         checks
-    }
-
-    /// The walls' part of the state checks joined to the pair pass's (which the pair pass
-    /// has just set): the deepest overlap over the pairs, then the walls in order (a wall
-    /// takes it only when strictly deeper), the failed geometries summed, and the first failure
-    /// the pairs' if any, else the first wall's.
-    pub(super) fn join_wall_checks(&mut self, checks: WallChecks) {
-        for (w, (deepest, failures, first_failure)) in checks.walls.into_iter().enumerate() {
-            if deepest.0 > self.max_depth_ratio.0 {
-                self.max_depth_ratio = deepest;
-            }
-            self.failures_now += failures;
-            if let (None, Some(i)) = (self.first_failure_now, first_failure) {
-                self.first_failure_now = Some((i, super::checks::Contactee::Wall(w)));
-            }
-        }
     }
 
     /// The wall candidates from the positions of the last neighbour-list build: slot i·nw + w

@@ -101,18 +101,22 @@ impl World {
         self.move_walls();
         laps.lap(self, StepStage::Walls);
         let law = std::sync::Arc::clone(&self.law);
-        let scan = if let Some(l) = law.as_linear() {
+        let (scan, pairs) = if let Some(l) = law.as_linear() {
             self.sweep(l, laps)
         } else if let Some(l) = law.as_overlap_area() {
             self.sweep(l, laps)
         } else {
             self.sweep(law.as_ref(), laps)
         };
-        self.join_wall_checks(walls);
+        self.set_checks(pairs, walls);
         scan
     }
 
-    fn sweep<L: ContactLaw + ?Sized>(&mut self, law: &L, laps: &mut Laps) -> StateScan {
+    fn sweep<L: ContactLaw + ?Sized>(
+        &mut self,
+        law: &L,
+        laps: &mut Laps,
+    ) -> (StateScan, PassSummary) {
         let n = self.particles.len();
         let npairs = self.neighbours.pairs.len();
         let mut contacts = std::mem::take(&mut self.contacts);
@@ -134,9 +138,13 @@ impl World {
         count.resize(n, 0);
 
         // the stripes: particle ranges [bounds[s], bounds[s + 1]) and their first pair slots
-        let stripes = (n / MIN_STRIPE).clamp(1, rayon::current_num_threads().max(1));
+        let stripes = self
+            .sweep_stripes
+            .unwrap_or_else(|| (n / MIN_STRIPE).clamp(1, rayon::current_num_threads().max(1)));
         let bounds: Vec<usize> = (0..=stripes).map(|s| s * n / stripes).collect();
         let pairs = &self.neighbours.pairs;
+        // the deferral test and the blocks' runs of slots rely on this order
+        debug_assert!(pairs.windows(2).all(|w| w[0] < w[1]) && pairs.iter().all(|p| p[0] < p[1]));
         let pair_bounds: Vec<usize> = bounds
             .iter()
             .map(|&lo| pairs.partition_point(|pr| (pr[0] as usize) < lo))
@@ -227,10 +235,9 @@ impl World {
         self.contacts = contacts;
         self.history = history;
         self.pair_force = forces;
-        self.set_pair_checks(summary);
         Laps::add(self, StepStage::Pairs, swept_time);
         laps.lap(self, StepStage::Integrate);
-        scan
+        (scan, summary)
     }
 
     /// One stripe's sweep: block by block, its pairs, then its particles that are not
@@ -255,10 +262,8 @@ impl World {
         let mut b0 = lo;
         while b0 < hi {
             let b1 = (b0 + BLOCK).min(hi);
-            let mut end = done;
-            while end < first + pfs.len() && (pairs[end][0] as usize) < b1 {
-                end += 1;
-            }
+            let end =
+                done + pairs[done..first + pfs.len()].partition_point(|pr| (pr[0] as usize) < b1);
             let run = (
                 &mut recs[done - first..end - first],
                 &mut hists[done - first..end - first],
@@ -284,14 +289,19 @@ impl World {
     /// pairs are sorted by their first particle).
     #[inline]
     fn first_partner(&self, i: usize) -> Option<usize> {
-        let e = *self.adjacency.get(*self.adjacency_start.get(i)? as usize)?;
-        let start_next = *self.adjacency_start.get(i + 1)? as usize;
-        let has = (self.adjacency_start[i] as usize) < start_next;
-        (has && e & 1 == 1).then(|| self.neighbours.pairs[(e >> 1) as usize][0] as usize)
+        let (s, t) = (
+            *self.adjacency_start.get(i)?,
+            *self.adjacency_start.get(i + 1)?,
+        );
+        if s == t {
+            return None; // no pairs
+        }
+        let e = self.adjacency[s as usize];
+        (e & 1 == 1).then(|| self.neighbours.pairs[(e >> 1) as usize][0] as usize)
     }
 
     /// What a force sum reads, with the packed forces of slots `first..first + pfs.len()`.
-    fn gather<'a>(&'a self, pfs: &'a [PairForce], first: usize) -> ForceGather<'a> {
+    pub(super) fn gather<'a>(&'a self, pfs: &'a [PairForce], first: usize) -> ForceGather<'a> {
         ForceGather {
             pairs: pfs,
             first_pair: first,
@@ -334,5 +344,142 @@ impl World {
         out.torque[j] = t;
         out.count[j] = k;
         scan
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::boundary::{AxisControl, Wall};
+    use crate::contact::law::LawSpec;
+    use crate::dynamics::LocalDamping;
+    use crate::shape::Polyarc;
+    use crate::WorldParams;
+
+    /// `n` discs of radii 2 and 1.9 mm on a touching checkerboard of rows of 20, with random
+    /// velocities and spins, in a box whose lid is a servo pushing down on them.
+    fn box_of_discs(n: usize, seed: u64) -> World {
+        use rand::{Rng, SeedableRng};
+        let shapes = [2e-3, 1.9e-3].map(|r| Polyarc::disc(r).unwrap()).to_vec();
+        let params = WorldParams {
+            gravity: Vec2::new(0.0, -9.81),
+            dt: 2e-7,
+            friction: 0.5774,
+            local_damping: 0.7,
+            damping_mode: LocalDamping::Contacting,
+            ..Default::default()
+        };
+        let mut w = World::new(shapes, LawSpec::default().build().unwrap(), params);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        for k in 0..n {
+            let (r, c) = (k / 20, k % 20);
+            let x = Vec2::new(3.9e-3 * (c as f64 + 0.6), 3.9e-3 * (r as f64 + 0.6));
+            let i = w.add_particle((r + c) % 2, x, 0.0, 7800.0);
+            w.particles.vel[i] = Vec2::new(rng.gen_range(-0.2..0.2), rng.gen_range(-0.2..0.2));
+            w.particles.omega[i] = rng.gen_range(-20.0..20.0);
+        }
+        let top = 3.9e-3 * (n.div_ceil(20) as f64 + 0.1);
+        w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(0.0, 1.0), 0.176));
+        w.add_wall(Wall::new(Vec2::ZERO, Vec2::new(1.0, 0.0), 0.176));
+        w.add_wall(Wall::new(
+            Vec2::new(0.0795, 0.0),
+            Vec2::new(-1.0, 0.0),
+            0.176,
+        ));
+        let mut lid = Wall::new(Vec2::new(0.0, top), Vec2::new(0.0, -1.0), 0.176);
+        lid.normal_control = AxisControl::Servo {
+            target: 2e3,
+            relaxation: 0.3,
+            max_speed: 0.05,
+            memory: 0.0,
+        };
+        w.add_wall(lid);
+        w
+    }
+
+    /// Every output of a step, bit for bit: the state hash (poses, velocities, springs, walls)
+    /// and what it leaves out — the unbalanced forces and torques, the contact counts, the
+    /// walls' resultants and stiffness sums, the contact records, the checks' deepest overlap.
+    fn fingerprint(w: &World) -> Vec<u64> {
+        let p = &w.particles;
+        let mut v = vec![
+            w.state_hash(),
+            w.max_depth_ratio.0.to_bits(),
+            w.max_depth_ratio.1 as u64,
+        ];
+        v.extend(p.force.iter().flat_map(|f| [f.x.to_bits(), f.y.to_bits()]));
+        v.extend(p.torque.iter().map(|t| t.to_bits()));
+        v.extend(p.contacts.iter().map(|&c| c as u64));
+        for wall in &w.walls {
+            v.extend([wall.force.x, wall.force.y, wall.normal_stiffness_sum].map(f64::to_bits));
+            v.push(wall.contacts as u64);
+        }
+        let records: String = w.contacts.iter().map(|c| format!("{c:?}")).collect();
+        v.push(records.len() as u64);
+        v.extend(records.bytes().map(|b| b as u64));
+        v
+    }
+
+    /// The sweep gives the classic step's every output, bit for bit, for any number of stripes
+    /// (1 to 8, on one thread and on three), with particles deferred at the stripes' edges,
+    /// stripes shorter than a block and longer, a servo lid, a particle added mid-run, and
+    /// worlds of 1, 129 and 690 discs.
+    #[test]
+    fn the_sweep_is_the_classic_step_for_any_stripes() {
+        for n in [1, 129, 690] {
+            let run = |stripes: Option<usize>, threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut w = box_of_discs(n, 5);
+                    w.classic_discs = stripes.is_none();
+                    w.sweep_stripes = stripes;
+                    let mut prints = Vec::new();
+                    let mut deferred = 0;
+                    for k in 0..1_500 {
+                        if k == 700 {
+                            // a particle added from outside: every array grows by one
+                            // (into the last row's gap: n % 20 < 15 for the sizes below)
+                            let r = (n / 20) as f64;
+                            let x = Vec2::new(3.9e-3 * 15.6, 3.9e-3 * (r + 0.6));
+                            w.add_particle(1, x, 0.0, 7800.0);
+                        }
+                        w.step().unwrap();
+                        if let Some(s) = stripes {
+                            let n = w.particles.len();
+                            let lo = (1..s).map(|k| k * n / s);
+                            deferred += lo
+                                .flat_map(|lo| (lo..n).map(move |i| (lo, i)))
+                                .filter(|&(lo, i)| w.first_partner(i).is_some_and(|a| a < lo))
+                                .count()
+                                .min(1);
+                        }
+                        if k % 100 == 99 {
+                            prints.push(fingerprint(&w));
+                        }
+                    }
+                    assert!(
+                        w.active_contacts() > 0 || n == 1,
+                        "contacts must be exercised"
+                    );
+                    (prints, deferred)
+                })
+            };
+            let (classic, _) = run(None, 1);
+            for threads in [1, 3] {
+                for stripes in 1..=8 {
+                    let (swept, deferred) = run(Some(stripes), threads);
+                    if n >= 129 && stripes > 1 {
+                        assert!(deferred > 0, "{n} discs, {stripes} stripes: none deferred");
+                    }
+                    assert!(
+                        swept == classic,
+                        "{n} discs, {stripes} stripes on {threads} threads: not the classic step"
+                    );
+                }
+            }
+        }
     }
 }

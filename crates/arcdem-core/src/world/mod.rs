@@ -1,6 +1,7 @@
 //! The [`World`]: particle state (struct of arrays), walls, contacts, and the time step.
 //!
-//! [`World::step`] is the whole algorithm on one screen, in physical order. Every parallel
+//! [`World::step`] is the whole algorithm on one screen, in physical order (a world of discs
+//! runs the same stages as one sweep, `fused.rs`, with the same results). Every parallel
 //! stage writes to its own slot (a pair, a particle), and every sum is taken per particle in a
 //! fixed order, so the state after N steps is **bitwise identical for any number of threads**.
 //!
@@ -135,7 +136,8 @@ pub struct World {
     /// written here by a caller may outlast the next step: the pair passes leave the records
     /// of pairs that stay apart untouched).
     pub contacts: Vec<ContactRecord>,
-    /// Shared so that the pair pass can hold it beside `&mut self` (see `particle_contacts`).
+    /// Shared so that the pair pass can hold it beside `&mut self` (see `particle_contacts`
+    /// and `fused_disc_step`).
     law: std::sync::Arc<dyn ContactLaw>,
     history: Vec<f64>,
     adjacency_start: Vec<u32>,
@@ -169,8 +171,9 @@ pub struct World {
     arcs: Vec<WorldArc>,
     arc_stride: usize,
     /// Every shape is a disc: the world arcs are never read (disc–disc and disc–wall use the
-    /// centre), so they are not placed, the motion bounds are not kept, and the pair pass is
-    /// the disc loop. Fixed with the shapes, like `arc_stride`.
+    /// centre), so they are not placed, the motion bounds are not kept, and the step is the
+    /// fused sweep (`fused.rs`; the classic step with the disc pair pass when exhaustive).
+    /// Fixed with the shapes, like `arc_stride`.
     all_discs: bool,
     /// Some shape is a disc: without any, the pair pass never looks at the shapes (every
     /// pair takes the polyarc path). Fixed with the shapes.
@@ -185,6 +188,10 @@ pub struct World {
     phase_times: Option<PhaseTimes>,
     /// The fused step's second set of kinematic arrays (scratch, never saved).
     spare: fused::Spare,
+    /// The fused step's stripes, when a test fixes them (`None`: one per worker thread).
+    sweep_stripes: Option<usize>,
+    /// A world of discs takes the classic step (a test's reference; `exhaustive` does too).
+    classic_discs: bool,
 }
 
 impl World {
@@ -226,6 +233,8 @@ impl World {
             first_failure_now: None,
             phase_times: None,
             spare: fused::Spare::default(),
+            sweep_stripes: None,
+            classic_discs: false,
         }
     }
 
@@ -345,19 +354,16 @@ impl World {
         laps.lap(self, StepStage::PlaceArcs);
         self.update_neighbours(); // Verlet list, rebuilt when a particle moved > skin/2
         laps.lap(self, StepStage::Neighbours);
-        let scan = if self.all_discs && !self.exhaustive {
+        let scan = if self.all_discs && !self.exhaustive && !self.classic_discs {
             // a world of discs: the same stages fused into one sweep over the particles
             // (walls first, then pairs, force sums and integration block by block: fused.rs)
-            let scan = self.fused_disc_step(&mut laps);
-            self.geometry_failures += self.failures_now;
-            scan
+            self.fused_disc_step(&mut laps)
         } else {
-            self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
+            let pairs = self.particle_contacts(); // narrow phase + contact law, per pair, in parallel
             laps.lap(self, StepStage::Pairs);
             let walls = self.wall_contacts(); // narrow phase + contact law, per particle and wall
-            self.join_wall_checks(walls);
+            self.set_checks(pairs, walls);
             laps.lap(self, StepStage::Walls);
-            self.geometry_failures += self.failures_now; // overlaps whose geometry failed
             self.move_walls(); // servo control and prescribed wall motion
                                // per particle, in one parallel pass: contacts + walls + gravity + external loads,
                                // then local damping and central differences, and the scan for the state checks
@@ -365,6 +371,7 @@ impl World {
             laps.lap(self, StepStage::Integrate);
             scan
         };
+        self.geometry_failures += self.failures_now; // overlaps whose geometry failed
         self.time += self.params.dt;
         self.step_index += 1;
         let checked = self.check_scanned(scan); // non-finite, escaped, failed geometries, runaway overlaps
@@ -427,6 +434,7 @@ impl World {
     /// against their new positions).
     fn sum_forces_and_integrate(&mut self) -> checks::StateScan {
         let stepper = Stepper::of(&self.params, &self.walls);
+        // (spelled out, not `World::gather`: the particles are borrowed mutably beside it)
         let gather = contacts::ForceGather {
             pairs: &self.pair_force,
             first_pair: 0,

@@ -14,11 +14,15 @@ pub enum StepStage {
     PlaceArcs,
     /// The neighbour list's displacement check, and its rebuilds when due.
     Neighbours,
-    /// The pair pass: narrow phase and contact law of every candidate pair.
+    /// The pair pass: narrow phase and contact law of every candidate pair. In a world of
+    /// discs, the fused sweep (`fused.rs`): the pairs and the force sums and integration of
+    /// every particle not deferred.
     Pairs,
-    /// The particle–wall contacts and each wall's sums.
+    /// The particle–wall contacts and each wall's sums; in a world of discs, with the wall
+    /// motion (taken first there).
     Walls,
-    /// Wall motion, then each particle's force sum and integration (and the state scan).
+    /// Wall motion, then each particle's force sum and integration (and the state scan). In a
+    /// world of discs, the deferred particles of the sweep and its end (the state swapped in).
     Integrate,
     /// The state checks on the scan (non-finite, escape, geometry failures, runaway overlap).
     Checks,
