@@ -261,8 +261,9 @@ fn the_disc_pair_pass_is_the_general_path_bit_for_bit() {
         assert_eq!(fast, run(law.clone(), true, 2), "{name}: the general path");
         let classic = on_threads(2, || disc_pour(law.clone(), false, true));
         assert_eq!(fast, classic, "{name}: the classic step (exhaustive)");
-        // a world of discs steps as stripes, one per thread, with deferred particles at
-        // their edges (world/fused.rs): 2, 3 and 4 stripes of the 30 rows of 20
+        // a world of discs steps as stripes with deferred particles at their edges
+        // (world/fused.rs): on 2–4 threads, 4 stripes of the 30 rows of 20 (at least 128
+        // discs each), shared between the threads
         for threads in 2..=4 {
             assert_eq!(
                 fast,

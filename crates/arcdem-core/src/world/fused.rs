@@ -4,7 +4,7 @@
 //! The classic step runs the pair pass over every candidate pair, then the force sums and
 //! the integration over every particle: at 100 000 discs the pairs' packed forces and the
 //! particles' state are written by the first pass and read again by the second from main
-//! memory. Here the particles are cut into a few **stripes** (one per worker thread), and
+//! memory. Here the particles are cut into a few **stripes** (one on one thread, four per thread on more), and
 //! each stripe walks its particles in **blocks**: the pairs whose first particle is in the
 //! block, then the block's particles summed and integrated, while what the pairs wrote is
 //! still in the cache.
@@ -47,6 +47,19 @@ const BLOCK: usize = 256;
 /// The fewest particles of a stripe (≈ 25 µs of work: a join costs a few µs). Never changes
 /// results; small enough that the tests' 600-disc pour runs as several stripes.
 const MIN_STRIPE: usize = 128;
+
+/// Stripes for `threads` worker threads: one on one thread; on more, STRIPES_PER_THREAD each,
+/// so that work stealing evens out a thread slowed by the host.
+fn stripes_for(threads: usize) -> usize {
+    if threads <= 1 {
+        1
+    } else {
+        STRIPES_PER_THREAD * threads
+    }
+}
+
+/// See [`stripes_for`].
+const STRIPES_PER_THREAD: usize = 4;
 
 /// The second set of kinematic arrays the sweep writes the new state into (swapped with
 /// the particles' own at the end of each step). Scratch: never saved, never read between steps.
@@ -138,9 +151,9 @@ impl World {
         count.resize(n, 0);
 
         // the stripes: particle ranges [bounds[s], bounds[s + 1]) and their first pair slots
-        let stripes = self
-            .sweep_stripes
-            .unwrap_or_else(|| (n / MIN_STRIPE).clamp(1, rayon::current_num_threads().max(1)));
+        let stripes = self.sweep_stripes.unwrap_or_else(|| {
+            (n / MIN_STRIPE).clamp(1, stripes_for(rayon::current_num_threads()))
+        });
         let bounds: Vec<usize> = (0..=stripes).map(|s| s * n / stripes).collect();
         let pairs = &self.neighbours.pairs;
         // the deferral test and the blocks' runs of slots rely on this order

@@ -188,7 +188,7 @@ pub struct World {
     phase_times: Option<PhaseTimes>,
     /// The fused step's second set of kinematic arrays (scratch, never saved).
     spare: fused::Spare,
-    /// The fused step's stripes, when a test fixes them (`None`: one per worker thread).
+    /// The fused step's stripes, when a test fixes them (`None`: one on one thread, four per thread on more).
     sweep_stripes: Option<usize>,
     /// A world of discs takes the classic step (a test's reference; `exhaustive` does too).
     classic_discs: bool,
