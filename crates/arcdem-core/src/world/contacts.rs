@@ -946,7 +946,7 @@ pub(super) struct ForceGather<'a> {
 impl ForceGather<'_> {
     /// Particle `i`'s contact force, torque and contact count: its pairs in slot order, then
     /// its walls in wall order.
-    #[inline]
+    #[inline(always)] // (a call per particle cost the oval step 0.49 M instructions, 1.8 %)
     pub(super) fn at(&self, i: usize) -> (Vec2, f64, u32) {
         let (mut fs, mut ms, mut count) = (Vec2::ZERO, 0.0, 0u32);
         if i + 1 < self.start.len() {
