@@ -450,7 +450,7 @@ mod tests {
                     w.classic_discs = stripes.is_none();
                     w.sweep_stripes = stripes;
                     let mut prints = Vec::new();
-                    let mut deferred = 0;
+                    let mut deferred = false;
                     for k in 0..1_500 {
                         if k == 700 {
                             // a particle added from outside: every array grows by one
@@ -461,13 +461,11 @@ mod tests {
                         }
                         w.step().unwrap();
                         if let Some(s) = stripes {
+                            // some particle has a pair in an earlier stripe (the sweep's bounds)
                             let n = w.particles.len();
-                            let lo = (1..s).map(|k| k * n / s);
-                            deferred += lo
-                                .flat_map(|lo| (lo..n).map(move |i| (lo, i)))
-                                .filter(|&(lo, i)| w.first_partner(i).is_some_and(|a| a < lo))
-                                .count()
-                                .min(1);
+                            deferred |= (1..s).map(|k| k * n / s).any(|lo| {
+                                (lo..n).any(|i| w.first_partner(i).is_some_and(|a| a < lo))
+                            });
                         }
                         if k % 100 == 99 {
                             prints.push(fingerprint(&w));
@@ -485,7 +483,7 @@ mod tests {
                 for stripes in 1..=8 {
                     let (swept, deferred) = run(Some(stripes), threads);
                     if n >= 129 && stripes > 1 {
-                        assert!(deferred > 0, "{n} discs, {stripes} stripes: none deferred");
+                        assert!(deferred, "{n} discs, {stripes} stripes: none deferred");
                     }
                     assert!(
                         swept == classic,

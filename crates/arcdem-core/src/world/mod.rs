@@ -365,8 +365,9 @@ impl World {
             self.set_checks(pairs, walls);
             laps.lap(self, StepStage::Walls);
             self.move_walls(); // servo control and prescribed wall motion
-                               // per particle, in one parallel pass: contacts + walls + gravity + external loads,
-                               // then local damping and central differences, and the scan for the state checks
+
+            // per particle, in one parallel pass: contacts + walls + gravity + external loads,
+            // then local damping and central differences, and the scan for the state checks
             let scan = self.sum_forces_and_integrate();
             laps.lap(self, StepStage::Integrate);
             scan

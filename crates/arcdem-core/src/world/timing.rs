@@ -127,11 +127,8 @@ impl Laps {
 
     #[inline]
     pub(super) fn lap(&mut self, world: &mut World, stage: StepStage) {
-        if let (Some(t0), Some(times)) = (self.0, world.phase_times.as_mut()) {
-            let t1 = Instant::now();
-            times.totals.0[stage as usize] += (t1 - t0).as_secs_f64();
-            self.0 = Some(t1);
-        }
+        let split = self.split();
+        Laps::add(world, stage, split);
     }
 }
 
